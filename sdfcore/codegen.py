@@ -1,0 +1,203 @@
+"""Scene structure -> GLSL source, as pure strings (testable without GL).
+
+The generated shader holds only the library functions the scene uses (and what they call) and
+one unrolled call per visible shape; every number lives in a uniform block, so a parameter
+edit is an upload and only a change of structure (``Scene.structure_key``) recompiles.
+"""
+from __future__ import annotations
+
+import math
+import re
+from functools import lru_cache
+from importlib import resources
+
+import numpy as np
+
+from . import primitives as prims
+from .scene import BLEND_SCALE, OP_FUNCTIONS, Op, Scene, Shape
+
+GLSL_VERSION = "#version 330 core\n"
+FLOATS_PER_SHAPE = 36         # mat4 inv, vec4 dims[3], vec4 col (rgb, k), vec4 bound (centre, r)
+EMPTY = 1e3                   # the accumulator's start: the original's 1000, "nothing here"
+
+VERTEX_SOURCE = GLSL_VERSION + """
+out vec2 v_uv;
+void main() {
+    // one triangle covering the screen, no vertex buffer needed
+    vec2 pos = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
+    v_uv = pos;
+    gl_Position = vec4(pos * 2.0 - 1.0, 0.0, 1.0);
+}
+"""
+
+_FUNC_START = re.compile(r"^(?:float|vec[234]|mat[234]|int|bool)\s+(\w+)\s*\(", re.M)
+_SWIZZLE = "xyzw"
+
+
+def shader_text(name: str) -> str:
+    return resources.files("shaders").joinpath(name).read_text()
+
+
+@lru_cache(maxsize=None)
+def library() -> tuple[tuple[str, str], ...]:
+    """(name, source) of every top-level function in primitives.glsl and ops.glsl, in order."""
+    chunks = []
+    for file in ("primitives.glsl", "ops.glsl"):
+        text = shader_text(file)
+        for m in _FUNC_START.finditer(text):
+            end = _matching_brace(text, text.index("{", m.start()))
+            if end < 0:
+                raise ValueError(f"{file}: function {m.group(1)} has unbalanced braces")
+            # keep the comment block right above the function with it
+            start = m.start()
+            lines_before = text[:start].split("\n")
+            comment = []
+            for line in reversed(lines_before[:-1]):
+                if line.startswith("//"):
+                    comment.insert(0, line)
+                else:
+                    break
+            body = "\n".join(comment + [text[start:end + 1]])
+            chunks.append((m.group(1), body))
+    return tuple(chunks)
+
+
+def _matching_brace(text: str, open_at: int) -> int:
+    depth = 0
+    for i in range(open_at, len(text)):
+        if text[i] == "{":
+            depth += 1
+        elif text[i] == "}":
+            depth -= 1
+            if depth == 0:
+                return i
+    return -1
+
+
+def library_names() -> set[str]:
+    return {name for name, _ in library()}
+
+
+def select(names: set[str]) -> str:
+    """Source of the named functions plus everything they call, in library order."""
+    chunks = library()
+    known = {n for n, _ in chunks}
+    wanted, todo = set(), list(names)
+    while todo:
+        n = todo.pop()
+        if n in wanted:
+            continue
+        if n not in known:
+            raise KeyError(f"GLSL library has no function {n}")
+        wanted.add(n)
+        for name, body in chunks:
+            if name == n:
+                for ident in re.findall(r"\b(\w+)\s*\(", body.split("{", 1)[1]):
+                    if ident in known and ident not in wanted:
+                        todo.append(ident)
+    return "\n\n".join(body for name, body in chunks if name in wanted) + "\n"
+
+
+def _slot(i: int, slot_index: int) -> str:
+    return f"u_shapes[{i}].dims[{slot_index // 4}].{_SWIZZLE[slot_index % 4]}"
+
+
+def _shape_code(i: int, s: Shape, with_colour: bool, cull: bool) -> str:
+    p = s.primitive
+    op = Op(int(s.op))
+    args = ", ".join(["q"] + [_slot(i, sl.index) for sl in p.slots])
+    k = f"u_shapes[{i}].col.w"
+    bounded = math.isfinite(s.bounding_sphere()[1])
+    cull = cull and bounded and op != Op.SUBTRACT_REVERSED
+    body = [f"q = (u_shapes[{i}].inv * vec4(p, 1.0)).xyz;",
+            f"d = {p.fn}({args});"]
+    if cull and op == Op.INTERSECT:
+        # far outside the shape its bounding sphere is a cheaper lower bound for it
+        body = [f"if (bd > 0.0) d = bd; else {{ {' '.join(body)} }}"]
+    body.append(f"r = {OP_FUNCTIONS[op]}(acc, d, {k});")
+    body.append("acc = r.x;")
+    if with_colour:
+        body.append(f"col = mix(col, u_shapes[{i}].col.rgb, r.y);")
+        body.append(f"if (r.y > 0.5) id = {float(i):.1f};")
+    head = f"    // {i}: {p.name}, {op.name.lower()}"
+    if not cull:
+        return head + "\n    " + "\n    ".join(body)
+    lines = [head, f"    bd = length(p - u_shapes[{i}].bound.xyz) - u_shapes[{i}].bound.w;"]
+    if op == Op.UNION:
+        # the shape cannot change the union where even its bounding sphere is beyond acc + k
+        lines.append(f"    if (bd < acc + {k}) {{ " + " ".join(body) + " }")
+    elif op == Op.SUBTRACT:
+        lines.append(f"    if (bd < {k} - acc) {{ " + " ".join(body) + " }")
+    else:
+        lines.append("    " + " ".join(body))
+    return "\n".join(lines)
+
+
+def scene_map(scene: Scene, cull: bool = True) -> str:
+    """The uniform block and the scene's mapD(p) and mapDC(p, out id) functions."""
+    shapes = scene.visible_shapes()
+    n = len(shapes)
+    out = []
+    if n:
+        out.append("struct ShapeData { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; };\n"
+                   f"layout(std140) uniform Shapes {{ ShapeData u_shapes[{n}]; }};\n")
+    decl = "    float acc = %.1f; vec3 q; float d; float bd; vec2 r;" % EMPTY
+    out.append("float mapD(vec3 p) {\n" + decl + "\n"
+               + "\n".join(_shape_code(i, s, False, cull) for i, s in enumerate(shapes))
+               + "\n    return acc;\n}\n")
+    out.append("vec4 mapDC(vec3 p, out float id) {\n" + decl
+               + "\n    vec3 col = vec3(1.0); id = -1.0;\n"
+               + "\n".join(_shape_code(i, s, True, cull) for i, s in enumerate(shapes))
+               + "\n    return vec4(acc, col);\n}\n")
+    return "\n".join(out)
+
+
+def used_functions(scene: Scene) -> set[str]:
+    shapes = scene.visible_shapes()
+    return {s.primitive.fn for s in shapes} | {OP_FUNCTIONS[Op(int(s.op))] for s in shapes}
+
+
+def fragment_source(scene: Scene, cull: bool = True) -> str:
+    return (GLSL_VERSION + "precision highp float;\n\n" + select(used_functions(scene)) + "\n"
+            + scene_map(scene, cull) + "\n" + shader_text("raymarch.glsl"))
+
+
+def probe_source(scene: Scene) -> str:
+    """A fragment shader that evaluates the scene at points stored in a float texture."""
+    return (GLSL_VERSION + "precision highp float;\n\n" + select(used_functions(scene)) + "\n"
+            + scene_map(scene, cull=False) + """
+uniform sampler2D u_points;
+layout(location = 0) out vec4 f_out;
+layout(location = 1) out vec4 f_id;
+void main() {
+    vec3 p = texelFetch(u_points, ivec2(gl_FragCoord.xy), 0).xyz;
+    float id;
+    f_out = mapDC(p, id);
+    f_id = vec4(id);
+}
+""")
+
+
+def pack_shapes(scene: Scene) -> np.ndarray:
+    """The uniform block's contents, float32 (n, 36), std140 order."""
+    shapes = scene.visible_shapes()
+    data = np.zeros((max(len(shapes), 1), FLOATS_PER_SHAPE), np.float32)
+    for i, s in enumerate(shapes):
+        r = s.rotation_matrix()
+        inv = np.eye(4)
+        inv[:3, :3] = r.T
+        inv[:3, 3] = -r.T @ np.asarray(s.position, float)
+        centre, radius = s.bounding_sphere()
+        data[i, 0:16] = inv.T.ravel()          # GLSL matrices are column-major
+        data[i, 16:28] = s.dims
+        data[i, 28:31] = s.rgb
+        data[i, 31] = s.blend * BLEND_SCALE
+        data[i, 32:35] = centre
+        data[i, 35] = radius if math.isfinite(radius) else 1e30
+    return data
+
+
+def step_scale(scene: Scene) -> float:
+    """Under-relax the march where some distance in the scene is not exact."""
+    inexact = any(s.primitive.kind != "exact" or s.blend > 0 for s in scene.visible_shapes())
+    return 0.85 if inexact else 1.0

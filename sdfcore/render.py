@@ -1,0 +1,203 @@
+"""Headless rendering of a scene with the generated GLSL, through EGL (Mesa llvmpipe works).
+
+One ``Renderer`` owns a program cache keyed by the scene's structure: a parameter edit is a
+uniform upload, a structural edit compiles once, and a failed compile keeps the last good
+program (the error is kept in ``Renderer.error``) so a live view never goes black.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import codegen
+from .scene import Scene
+
+_CONTEXT = None
+
+
+class ShaderError(RuntimeError):
+    """A generated shader failed to compile or link; the message holds the driver's log."""
+
+
+def gl_context():
+    """The process-wide standalone context (EGL when there is no display)."""
+    global _CONTEXT
+    if _CONTEXT is None:
+        import moderngl
+        backend = os.environ.get("SDFNET_GL_BACKEND", "egl")
+        try:
+            _CONTEXT = moderngl.create_standalone_context(backend=backend, require=330)
+        except Exception as e:  # noqa: BLE001 - the driver's error is the useful part
+            raise RuntimeError(
+                f"could not create an OpenGL 3.3 context through {backend}: {e}. On Debian, "
+                "install libegl1 libegl-mesa0 libgl1-mesa-dri") from e
+    return _CONTEXT
+
+
+@dataclass
+class RenderResult:
+    colour: np.ndarray       # (H, W, 3) uint8, row 0 at the top
+    distance: np.ndarray     # (H, W) float32 ray distance to the hit, 0 where nothing is hit
+    depth: np.ndarray        # (H, W) float32 depth along the camera axis, 0 where nothing is hit
+    shape_id: np.ndarray     # (H, W) int32 index among visible shapes, -1 for background
+    mask: np.ndarray         # (H, W) bool, True where a surface is hit
+
+    def save(self, path: str) -> None:
+        from .io_utils import save_png
+        save_png(path, self.colour)
+
+
+class Renderer:
+    def __init__(self, ctx=None):
+        self.ctx = ctx or gl_context()
+        self._programs: dict[str, object] = {}
+        self._good_key: str | None = None
+        self._good_scene: Scene | None = None
+        self.error: str | None = None
+        self._fbos: dict[tuple[int, int], tuple] = {}
+        self._vao_cache: dict[int, object] = {}
+        self.compiles = 0
+
+    # --- programs --------------------------------------------------------------------------
+    def _compile(self, scene: Scene, source_fn=codegen.fragment_source):
+        try:
+            prog = self.ctx.program(vertex_shader=codegen.VERTEX_SOURCE,
+                                    fragment_shader=source_fn(scene))
+        except Exception as e:  # moderngl raises a plain Error with the driver's log
+            raise ShaderError(str(e)) from e
+        self.compiles += 1
+        return prog
+
+    def program_for(self, scene: Scene, source_fn=codegen.fragment_source, tag: str = "view"):
+        """The compiled program for the scene's structure; the last good one if compile fails."""
+        key = tag + ":" + scene.structure_key()
+        if key not in self._programs:
+            try:
+                self._programs[key] = self._compile(scene, source_fn)
+                self.error = None
+            except ShaderError as e:
+                self.error = str(e)
+                if tag == "view" and self._good_key is not None:
+                    return self._programs[self._good_key], self._good_scene
+                raise
+        if tag == "view":
+            self._good_key, self._good_scene = key, scene
+        return self._programs[key], scene
+
+    def _vao(self, prog):
+        vao = self._vao_cache.get(id(prog))
+        if vao is None:
+            vao = self.ctx.vertex_array(prog, [])
+            self._vao_cache[id(prog)] = vao
+        return vao
+
+    def _fbo(self, width: int, height: int, components: int = 4):
+        key = (width, height)
+        if key not in self._fbos:
+            colour = self.ctx.texture((width, height), 4)
+            data = self.ctx.texture((width, height), 4, dtype="f4")
+            self._fbos[key] = (self.ctx.framebuffer([colour, data]), colour, data)
+        return self._fbos[key]
+
+    @staticmethod
+    def _upload_shapes(ctx, prog, scene: Scene):
+        if "Shapes" not in prog:
+            return None
+        ubo = ctx.buffer(codegen.pack_shapes(scene).tobytes())
+        prog["Shapes"].binding = 0
+        ubo.bind_to_uniform_block(0)
+        return ubo
+
+    # --- rendering -------------------------------------------------------------------------
+    def set_uniforms(self, prog, scene: Scene, width: int, height: int) -> None:
+        cam, light, st = scene.camera, scene.light, scene.settings
+        f, r, u = cam.basis()
+        values = {
+            "u_cam_pos": tuple(cam.position), "u_cam_fwd": tuple(f), "u_cam_right": tuple(r),
+            "u_cam_up": tuple(u), "u_tan_half_fov": math.tan(math.radians(cam.fov_y) / 2),
+            "u_resolution": (float(width), float(height)),
+            "u_light_dir": tuple(light.direction), "u_light_col": tuple(light.colour),
+            "u_ambient": light.ambient, "u_max_steps": int(st.max_steps),
+            "u_hit_eps": st.hit_epsilon, "u_max_dist": st.max_distance,
+            "u_step_scale": codegen.step_scale(scene), "u_shadows": int(st.shadows),
+            "u_ao": int(st.ambient_occlusion), "u_original_look": int(st.original_look),
+            "u_sky_bottom": tuple(st.sky_bottom), "u_sky_top": tuple(st.sky_top),
+        }
+        for name, value in values.items():
+            if name in prog:            # the compiler drops uniforms a program does not use
+                prog[name].value = value
+
+    def draw(self, scene: Scene, fbo, width: int, height: int) -> Scene:
+        """Draw into any framebuffer (the editor passes its own); returns the scene drawn."""
+        prog, drawn = self.program_for(scene)
+        if drawn is not scene:
+            scene = drawn          # compile failed: show the last good structure
+        self.set_uniforms(prog, scene, width, height)
+        ubo = self._upload_shapes(self.ctx, prog, scene)
+        fbo.use()
+        fbo.viewport = (0, 0, width, height)
+        self._vao(prog).render(vertices=3)
+        if ubo is not None:
+            ubo.release()
+        return scene
+
+    def render(self, scene: Scene, width: int = 512, height: int = 512) -> RenderResult:
+        fbo, colour, data = self._fbo(width, height)
+        fbo.clear(0.0, 0.0, 0.0, 0.0)
+        self.draw(scene, fbo, width, height)
+        rgb = np.frombuffer(colour.read(), np.uint8).reshape(height, width, 4)[::-1, :, :3]
+        d = np.frombuffer(data.read(), np.float32).reshape(height, width, 4)[::-1]
+        hit = d[..., 2] > 0.5
+        return RenderResult(colour=np.ascontiguousarray(rgb),
+                            distance=np.ascontiguousarray(d[..., 0]),
+                            depth=np.ascontiguousarray(d[..., 3]),
+                            shape_id=np.where(hit, d[..., 1], -1).astype(np.int32),
+                            mask=hit)
+
+    # --- evaluating at points (the parity test's GL path) -----------------------------------
+    def evaluate(self, scene: Scene, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distance (N,) and blended colour (N, 3) of the scene at points (N, 3), on the GPU."""
+        pts = np.asarray(points, np.float32).reshape(-1, 3)
+        n = len(pts)
+        width = min(n, 1024)
+        height = -(-n // width)
+        buf = np.zeros((height * width, 4), np.float32)
+        buf[:n, :3] = pts
+        prog, _ = self.program_for(scene, codegen.probe_source, tag="probe")
+        tex = self.ctx.texture((width, height), 4, buf.tobytes(), dtype="f4")
+        tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+        out = self.ctx.texture((width, height), 4, dtype="f4")
+        ids = self.ctx.texture((width, height), 4, dtype="f4")
+        fbo = self.ctx.framebuffer([out, ids])
+        try:
+            tex.use(0)
+            if "u_points" in prog:
+                prog["u_points"].value = 0
+            ubo = self._upload_shapes(self.ctx, prog, scene)
+            fbo.use()
+            fbo.viewport = (0, 0, width, height)
+            self._vao(prog).render(vertices=3)
+            res = np.frombuffer(out.read(), np.float32).reshape(-1, 4)[:n]
+            if ubo is not None:
+                ubo.release()
+        finally:
+            for obj in (fbo, out, ids, tex):
+                obj.release()
+        return res[:, 0].copy(), res[:, 1:4].copy()
+
+
+_DEFAULT: Renderer | None = None
+
+
+def default_renderer() -> Renderer:
+    global _DEFAULT
+    if _DEFAULT is None:
+        _DEFAULT = Renderer()
+    return _DEFAULT
+
+
+def render(scene: Scene, width: int = 512, height: int = 512) -> RenderResult:
+    return default_renderer().render(scene, width, height)
