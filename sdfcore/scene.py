@@ -21,10 +21,11 @@ import numpy as np
 
 from . import primitives as prims
 
-# World units of smoothing per unit of blend factor. With shapes of the default sizes (1.5-2
-# units) the paper's Figure 3 values 0.36, 0.59, 0.93 give fillets of roughly 0.1, 0.17 and
-# 0.26 units: visibly increasing, never swallowing a shape.
-BLEND_SCALE = 1.0
+# World units of smoothing per unit of blend factor: k = blend * BLEND_SCALE. The polynomial
+# smooth min fills a crease by up to k/4, so on shapes of the default sizes (1.5-2 units) the
+# paper's Figure 3 values 0.36, 0.59, 0.93 give fillets of about 0.18, 0.30 and 0.47 units:
+# visibly increasing, never swallowing a shape.
+BLEND_SCALE = 2.0
 
 
 class Op(IntEnum):
