@@ -1,0 +1,114 @@
+"""Background jobs for the editor: progress, cancel, results delivered on the UI thread.
+
+A job is any core function of the form ``fn(progress, cancel) -> result`` (mesh export,
+predict, dataset generation, a high-resolution render). Jobs run one at a time on a single
+worker thread, so a GL context a job creates (EGL, via ``sdfcore.render.gl_context``) stays
+current on that thread; the window's own context stays on the UI thread. ``poll()`` runs the
+finished jobs' callbacks on the UI thread.
+"""
+from __future__ import annotations
+
+import queue
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field
+from typing import Any, Callable, Optional
+
+from sdfcore.jobs import CancelToken, Cancelled
+
+QUEUED, RUNNING, DONE, FAILED, CANCELLED = "queued", "running", "done", "failed", "cancelled"
+
+
+@dataclass
+class Job:
+    name: str
+    fn: Callable[[Callable[[float, str], None], CancelToken], Any]
+    on_done: Optional[Callable[["Job"], None]] = None
+    status: str = QUEUED
+    fraction: float = 0.0
+    message: str = ""
+    result: Any = None
+    error: Optional[str] = None
+    cancel_token: CancelToken = field(default_factory=CancelToken)
+    started: float = 0.0
+    finished: float = 0.0
+    _delivered: bool = False
+
+    def progress(self, fraction: float, message: str = "") -> None:
+        self.fraction = min(max(float(fraction), 0.0), 1.0)
+        self.message = message
+
+    def cancel(self) -> None:
+        self.cancel_token.cancel()
+
+    @property
+    def active(self) -> bool:
+        return self.status in (QUEUED, RUNNING)
+
+    @property
+    def seconds(self) -> float:
+        end = self.finished or time.monotonic()
+        return end - self.started if self.started else 0.0
+
+
+class JobRunner:
+    def __init__(self):
+        self.jobs: list[Job] = []
+        self._queue: "queue.Queue[Job]" = queue.Queue()
+        self._thread: Optional[threading.Thread] = None
+
+    def submit(self, name: str, fn, on_done=None) -> Job:
+        job = Job(name, fn, on_done)
+        self.jobs.append(job)
+        self._queue.put(job)
+        if self._thread is None or not self._thread.is_alive():
+            self._thread = threading.Thread(target=self._work, name="sdfnet-jobs", daemon=True)
+            self._thread.start()
+        return job
+
+    def _work(self) -> None:
+        while True:
+            try:
+                job = self._queue.get(timeout=5.0)
+            except queue.Empty:
+                return                       # idle: let the thread end; submit starts another
+            if job.cancel_token.is_set():
+                job.status, job.finished = CANCELLED, time.monotonic()
+                continue
+            job.status, job.started = RUNNING, time.monotonic()
+            try:
+                job.result = job.fn(job.progress, job.cancel_token)
+                job.status = DONE
+                job.fraction = 1.0
+            except Cancelled:
+                job.status = CANCELLED
+            except Exception as e:  # noqa: BLE001 - any failure is shown to the user
+                job.status = FAILED
+                job.error = f"{type(e).__name__}: {e}"
+                job.message = traceback.format_exc(limit=3)
+            job.finished = time.monotonic()
+
+    @property
+    def busy(self) -> bool:
+        return any(j.active for j in self.jobs)
+
+    def poll(self) -> list[Job]:
+        """Run callbacks of jobs that finished since the last poll (on the caller's thread)."""
+        done = []
+        for job in self.jobs:
+            if not job.active and not job._delivered:
+                job._delivered = True
+                done.append(job)
+                if job.on_done is not None:
+                    job.on_done(job)
+        return done
+
+    def wait(self, timeout: float = 30.0) -> None:
+        """Block until every job has finished (tests and the scripted mode)."""
+        end = time.monotonic() + timeout
+        while self.busy and time.monotonic() < end:
+            time.sleep(0.01)
+
+    def clear_finished(self) -> None:
+        self.jobs = [j for j in self.jobs if j.active or not j._delivered]

@@ -1,0 +1,288 @@
+"""The editor's state: the scene being edited, selection, history, clipboard, file and jobs.
+
+Everything here works without a window, so tests drive the editor through these methods just
+as the panels do. Scene edits go through ``push`` (a command object, see ``commands``); the
+view camera, selection and panel flags are not scene data and change directly.
+"""
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Optional
+
+from sdfcore import primitives as prims
+from sdfcore.scene import Camera, Op, Scene, SceneError, Shape
+
+from . import files
+from .commands import (AddShapes, Command, DeleteShapes, EditSettings, EditShape, History,
+                       MoveShape)
+from .jobs import JobRunner
+
+
+@dataclass
+class ViewState:
+    """What the viewport shows and how it is driven; not saved with the scene."""
+    camera: Camera = field(default_factory=Camera)
+    gizmo_op: str = "translate"             # 'translate' | 'rotate'
+    show_grid: bool = True
+    show_overlay: bool = True
+    adaptive: bool = True                   # reduced resolution while something moves
+    interacting_until: float = 0.0          # monotonic time until which we count as "moving"
+
+
+class EditorState:
+    AUTOSAVE_SECONDS = 20.0
+
+    def __init__(self, scene: Optional[Scene] = None, path: Optional[Path] = None,
+                 state_dir: Optional[Path] = None):
+        self.scene = scene if scene is not None else default_scene()
+        self.path: Optional[Path] = Path(path) if path else None
+        self.selection: Optional[int] = 0 if self.scene.shapes else None
+        self.history = History()
+        self.clipboard: list[Shape] = []
+        self.view = ViewState(camera=copy.deepcopy(self.scene.camera))
+        self.revision = 0                    # bumps on every scene change (lazy redraw key)
+        self.saved_position = 0
+        self.autosaved_position = 0
+        self.last_autosave = time.monotonic()
+        self.status = ""                     # one line for the status bar
+        self.error: Optional[str] = None     # shown in a modal / banner
+        self.state_dir = Path(state_dir) if state_dir else files.state_dir()
+        self.jobs = JobRunner()
+        self.quit_requested = False
+        self.confirm_quit = False            # the unsaved-changes guard is showing
+        self.recovery_offer: Optional[Path] = None
+        self.screenshot_request: Optional[str] = None
+        self.image_overlay = None            # (image HxWx3 uint8, mask HxW bool, info) from predict
+
+    # --- scene edits ------------------------------------------------------------------------
+    def push(self, cmd: Command, continuous: bool = False) -> None:
+        try:
+            self.history.push(self, cmd, continuous)
+        except (IndexError, SceneError, ValueError) as e:
+            self.status = f"{cmd.label}: {e}"
+            return
+        self.revision += 1
+
+    def undo(self) -> None:
+        cmd = self.history.undo(self)
+        if cmd:
+            self.revision += 1
+            self.status = f"undo {cmd.label}"
+
+    def redo(self) -> None:
+        cmd = self.history.redo(self)
+        if cmd:
+            self.revision += 1
+            self.status = f"redo {cmd.label}"
+
+    @property
+    def selected(self) -> Optional[Shape]:
+        if self.selection is None or not 0 <= self.selection < len(self.scene.shapes):
+            return None
+        return self.scene.shapes[self.selection]
+
+    def select(self, index: Optional[int]) -> None:
+        if index is not None and not 0 <= index < len(self.scene.shapes):
+            index = None
+        if index != self.selection:
+            self.selection = index
+            self.revision += 1               # the outline / gizmo changes
+
+    def add_primitive(self, index: int, position=(0.0, 0.0, 0.0)) -> None:
+        p = prims.get(index)
+        at = (self.selection + 1) if self.selection is not None else len(self.scene.shapes)
+        shape = Shape.of(index, position=tuple(position), hsv=(len(self.scene.shapes) * 0.13 % 1.0, 0.6, 0.9))
+        self.push(AddShapes([shape], at, label=f"add {p.name}"))
+
+    def delete_selected(self) -> None:
+        if self.selected is not None:
+            self.push(DeleteShapes([self.selection]))
+
+    def duplicate_selected(self) -> None:
+        s = self.selected
+        if s is not None:
+            x, y, z = s.position
+            self.push(AddShapes([s.copy(position=(x + 0.5, y, z))], self.selection + 1, "duplicate"))
+
+    def copy_selected(self) -> None:
+        if self.selected is not None:
+            self.clipboard = [self.selected.copy()]
+            self.status = f"copied {self.selected.primitive.name}"
+
+    def paste(self) -> None:
+        if not self.clipboard:
+            return
+        at = (self.selection + 1) if self.selection is not None else len(self.scene.shapes)
+        self.push(AddShapes(self.clipboard, at, "paste"))
+
+    def move_selected(self, delta: int) -> None:
+        if self.selection is None:
+            return
+        dst = self.selection + delta
+        if 0 <= dst < len(self.scene.shapes):
+            self.push(MoveShape(self.selection, dst))
+
+    def edit_shape(self, i: int, /, key: str = "", continuous: bool = False, **changes) -> None:
+        """Change fields of shape `i` (position, rotation, dims, hsv, op, blend, index...)."""
+        before = self.scene.shapes[i]
+        after = before.copy(**changes)
+        if after == before:
+            return
+        self.push(EditShape(i, after, key=key or ",".join(sorted(changes)),
+                            label=f"edit {','.join(sorted(changes))}"), continuous)
+
+    def set_dim(self, index: int, slot: int, value: float, continuous: bool = False) -> None:
+        dims = list(self.scene.shapes[index].dims)
+        dims[slot] = float(value)
+        self.edit_shape(index, key=f"dim{slot}", continuous=continuous, dims=tuple(dims))
+
+    def change_primitive(self, index: int, new_index: int) -> None:
+        """Switch shape `index` to another primitive, keeping dimensions whose labels match."""
+        s = self.scene.shapes[index]
+        self.edit_shape(index, key="index", index=new_index,
+                        dims=tuple(carry_dims(s.index, s.dims, new_index)))
+
+    def toggle_visible(self, index: int) -> None:
+        self.edit_shape(index, key="visible", visible=not self.scene.shapes[index].visible)
+
+    def edit_settings(self, field_name: str, key: str = "", continuous: bool = False, **changes) -> None:
+        before = getattr(self.scene, field_name)
+        after = replace(before, **changes)
+        if after != before:
+            self.push(EditSettings(field_name, after, key=key or ",".join(sorted(changes))), continuous)
+
+    def end_drag(self) -> None:
+        self.history.seal()
+
+    # --- files ------------------------------------------------------------------------------
+    @property
+    def dirty(self) -> bool:
+        return self.history.position() != self.saved_position
+
+    @property
+    def title(self) -> str:
+        name = self.path.name if self.path else "untitled"
+        return f"{'*' if self.dirty else ''}{name} - SDFNet Studio"
+
+    def replace_scene(self, scene: Scene, path: Optional[Path]) -> None:
+        """New or open: a fresh document; history starts over."""
+        self.scene = scene
+        self.path = Path(path) if path else None
+        self.history.clear()
+        self.saved_position = self.autosaved_position = 0
+        self.selection = 0 if scene.shapes else None
+        self.view.camera = copy.deepcopy(scene.camera)
+        self.revision += 1
+
+    def new(self) -> None:
+        self.replace_scene(default_scene(), None)
+        self.status = "new scene"
+
+    def open(self, path) -> bool:
+        try:
+            scene = files.load(path)
+        except (SceneError, OSError) as e:
+            self.error = f"Could not open {path}:\n{e}"
+            return False
+        self.replace_scene(scene, Path(path))
+        files.add_recent(self.state_dir, Path(path))
+        self.status = f"opened {path}"
+        return True
+
+    def save(self, path=None) -> bool:
+        target = Path(path) if path else self.path
+        if target is None:
+            self.error = "No file name: use Save as"
+            return False
+        try:
+            files.save(target, self.scene)
+        except (SceneError, OSError) as e:
+            self.error = f"Could not save {target}:\n{e}"
+            return False
+        self.path = target
+        self.saved_position = self.history.position()
+        files.add_recent(self.state_dir, target)
+        files.clear_recovery(self.state_dir)
+        self.status = f"saved {target}"
+        return True
+
+    def recent(self) -> list[Path]:
+        return files.recent(self.state_dir)
+
+    # --- autosave and recovery -------------------------------------------------------------
+    def autosave_due(self, now: Optional[float] = None) -> bool:
+        now = time.monotonic() if now is None else now
+        return (self.history.position() != self.autosaved_position
+                and now - self.last_autosave >= self.AUTOSAVE_SECONDS)
+
+    def autosave(self, now: Optional[float] = None) -> None:
+        """Write the recovery file (the scene as CSV plus which file it belongs to)."""
+        self.last_autosave = time.monotonic() if now is None else now
+        try:
+            if self.dirty:
+                files.write_recovery(self.state_dir, self.scene, self.path)
+            else:
+                files.clear_recovery(self.state_dir)
+        except (SceneError, OSError) as e:
+            self.status = f"autosave failed: {e}"
+            return
+        self.autosaved_position = self.history.position()
+
+    def check_recovery(self) -> None:
+        if files.recovery_path(self.state_dir).exists():
+            self.recovery_offer = files.recovery_path(self.state_dir)
+
+    def restore_recovery(self) -> None:
+        try:
+            scene, original = files.read_recovery(self.state_dir)
+        except (SceneError, OSError) as e:
+            self.error = f"Could not restore the recovery file: {e}"
+            self.recovery_offer = None
+            return
+        self.replace_scene(scene, original)
+        # restored work is unsaved work: mark dirty until the user saves it
+        self.saved_position = -1
+        self.recovery_offer = None
+        self.status = "restored unsaved work from the recovery file"
+
+    def discard_recovery(self) -> None:
+        files.clear_recovery(self.state_dir)
+        self.recovery_offer = None
+
+    # --- quitting ---------------------------------------------------------------------------
+    def request_quit(self) -> bool:
+        """True when the window may close now; otherwise the unsaved-changes guard shows."""
+        if self.dirty:
+            self.confirm_quit = True
+            return False
+        self.quit_requested = True
+        return True
+
+    def quit_without_saving(self) -> None:
+        files.clear_recovery(self.state_dir)
+        self.quit_requested = True
+
+
+def carry_dims(old_index: int, old_dims, new_index: int) -> list[float]:
+    """Dimensions for a primitive switch: same-label slots keep their value (clamped)."""
+    old = {s.label: old_dims[s.index] for s in prims.get(old_index).slots}
+    dims = [0.0] * 12
+    for s in prims.get(new_index).slots:
+        v = old.get(s.label, s.default)
+        dims[s.index] = min(max(float(v), s.lo), s.hi)
+    return dims
+
+
+def default_scene() -> Scene:
+    """What File > New shows: a sphere on a box, so there is something to click."""
+    box = prims.BY_NAME.get("box")
+    shapes = [Shape.of(2, slots={"a": 1.5}, position=(0.0, 1.0, 0.0), hsv=(0.58, 0.6, 0.9))]
+    if box is not None:
+        shapes.insert(0, Shape.of(box.index, position=(0.0, -1.0, 0.0), hsv=(0.08, 0.5, 0.9)))
+    return Scene(shapes=shapes, name="untitled.png")
+
+
+OP_CHOICES = (Op.UNION, Op.INTERSECT, Op.SUBTRACT)
