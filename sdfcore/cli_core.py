@@ -46,7 +46,7 @@ def register(sub) -> None:
     p.add_argument("--no-ao", action="store_true", help="switch ambient occlusion off")
     p.add_argument("--original-look", action="store_true", help="Lambert only, like the original")
     p.add_argument("--steps", type=int, help="max march steps (default 225)")
-    p.add_argument("--epsilon", type=float, help="hit epsilon (default 0.001)")
+    p.add_argument("--epsilon", type=float, help="hit epsilon, relative to ray distance (default 1e-4)")
     p.add_argument("--depth", help="also write depth along the camera axis: .npy (float32) or .png (16-bit, mm)")
     p.add_argument("--mask", help="also write the object mask: .png (0/255) or .npy (shape id per pixel, -1 = none)")
     p.add_argument("--legacy-subtract", action="store_true",

@@ -19,6 +19,7 @@ from .scene import BLEND_SCALE, OP_FUNCTIONS, Op, Scene, Shape
 GLSL_VERSION = "#version 330 core\n"
 FLOATS_PER_SHAPE = 36         # mat4 inv, vec4 dims[3], vec4 col (rgb, k), vec4 bound (centre, r)
 EMPTY = 1e3                   # the accumulator's start: the original's 1000, "nothing here"
+CULL_MARGIN = 0.25            # world units; see _shape_code
 
 VERTEX_SOURCE = GLSL_VERSION + """
 out vec2 v_uv;
@@ -108,12 +109,13 @@ def _shape_code(i: int, s: Shape, with_colour: bool, cull: bool) -> str:
     args = ", ".join(["q"] + [_slot(i, sl.index) for sl in p.slots])
     k = f"u_shapes[{i}].col.w"
     bounded = math.isfinite(s.bounding_sphere()[1])
-    cull = cull and bounded and op != Op.SUBTRACT_REVERSED
+    cull = cull and bounded
     body = [f"q = (u_shapes[{i}].inv * vec4(p, 1.0)).xyz;",
             f"d = {p.fn}({args});"]
     if cull and op == Op.INTERSECT:
-        # far outside the shape its bounding sphere is a cheaper lower bound for it
-        body = [f"if (bd > 0.0) d = bd; else {{ {' '.join(body)} }}"]
+        # Far outside the shape its bounding sphere is a cheaper lower bound for it. The margin
+        # keeps that bound from ever reading as a hit: the fold's result there is >= bd.
+        body = [f"if (bd > {CULL_MARGIN}) d = bd; else {{ {' '.join(body)} }}"]
     body.append(f"r = {OP_FUNCTIONS[op]}(acc, d, {k});")
     body.append("acc = r.x;")
     if with_colour:
@@ -134,8 +136,15 @@ def _shape_code(i: int, s: Shape, with_colour: bool, cull: bool) -> str:
 
 
 def scene_map(scene: Scene, cull: bool = True) -> str:
-    """The uniform block and the scene's mapD(p) and mapDC(p, out id) functions."""
+    """The uniform block and the scene's mapD(p) and mapDC(p, out id) functions.
+
+    Culling skips a shape where its bounding sphere proves it cannot change the fold, and
+    otherwise keeps every value a lower bound of the true distance. The legacy reversed
+    subtract negates the accumulator, which would turn a lower bound into an upper one, so a
+    scene that uses it is never culled.
+    """
     shapes = scene.visible_shapes()
+    cull = cull and all(s.op != Op.SUBTRACT_REVERSED for s in shapes)
     n = len(shapes)
     out = []
     if n:

@@ -62,7 +62,7 @@ class Renderer:
         self.compiles = 0
 
     # --- programs --------------------------------------------------------------------------
-    def _compile(self, scene: Scene, source_fn=codegen.fragment_source):
+    def _compile(self, scene: Scene, source_fn):
         try:
             prog = self.ctx.program(vertex_shader=codegen.VERTEX_SOURCE,
                                     fragment_shader=source_fn(scene))
@@ -71,8 +71,9 @@ class Renderer:
         self.compiles += 1
         return prog
 
-    def program_for(self, scene: Scene, source_fn=codegen.fragment_source, tag: str = "view"):
+    def program_for(self, scene: Scene, source_fn=None, tag: str = "view"):
         """The compiled program for the scene's structure; the last good one if compile fails."""
+        source_fn = source_fn or codegen.fragment_source
         key = tag + ":" + scene.structure_key()
         if key not in self._programs:
             try:

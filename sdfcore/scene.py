@@ -154,7 +154,7 @@ class Light:
 @dataclass
 class RenderSettings:
     max_steps: int = 225                      # the original's
-    hit_epsilon: float = 1e-3
+    hit_epsilon: float = 1e-4                 # relative: a hit is d < eps * max(1, t)
     max_distance: float = 1000.0
     shadows: bool = True
     ambient_occlusion: bool = True

@@ -35,9 +35,9 @@ float march(vec3 ro, vec3 rd) {
         vec3 p = ro + rd * t;
         float d = mapD(p);
         float eps = u_hit_eps * max(1.0, t);
-        if (d < 0.0 && i > 0) {
+        if (d < -eps && i > 0) {
             float a = prev, b = t;
-            for (int j = 0; j < 8; j++) {
+            for (int j = 0; j < 12; j++) {
                 float m = 0.5 * (a + b);
                 if (mapD(ro + rd * m) < 0.0) b = m; else a = m;
             }

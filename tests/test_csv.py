@@ -1,0 +1,169 @@
+"""The original Table 1 CSV: exact round trip, clear errors, legacy subtract, fuzzing."""
+import errno
+import math
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from sdfcore import csvio, primitives as prims
+from sdfcore.scene import Camera, Op, Scene, SceneError, Shape
+
+HEADER = ("filename,shape,operation,a,b,c,d,e,f,g,h,i,j,k,l,hue,sat,val,"
+          "rot_x,rot_y,rot_z,pos_x,pos_y,pos_z")
+ORIGINAL_ROW = "shape_7.png,2,0,3.1,0,0,0,0,0,0,0,0,0,0,0,0.42,1,1,0,0,0,0,0,0"
+
+finite = st.floats(-50, 50, allow_nan=False, allow_infinity=False)
+unit = st.floats(0, 1, allow_nan=False)
+
+
+@st.composite
+def shapes(draw):
+    p = draw(st.sampled_from(prims.PRIMITIVES))
+    dims = [0.0] * 12
+    for s in p.slots:
+        dims[s.index] = draw(st.floats(s.lo, min(s.hi, 50.0), allow_nan=False))
+    return Shape(index=p.index, op=Op(draw(st.integers(0, 3))), blend=draw(unit),
+                 position=tuple(draw(finite) for _ in range(3)),
+                 rotation=tuple(draw(st.floats(-360, 360)) for _ in range(3)),
+                 dims=tuple(dims), hsv=tuple(draw(unit) for _ in range(3)),
+                 visible=draw(st.booleans()))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.lists(shapes(), min_size=1, max_size=4), min_size=1, max_size=3),
+       st.booleans())
+def test_round_trip_is_exact(images, with_camera):
+    scenes = {f"img_{i}.png": Scene(list(s), name=f"img_{i}.png") for i, s in enumerate(images)}
+    if with_camera:
+        scenes["img_0.png"].camera = Camera(position=(1.5, 2.25, -7.125), fov_y=45.5)
+    text = csvio.format_scenes(scenes)
+    back = csvio.parse(text)
+    assert list(back) == list(scenes)
+    for name in scenes:
+        assert back[name].shapes == scenes[name].shapes
+        assert back[name].camera == scenes[name].camera
+    assert csvio.format_scenes(back) == text
+
+
+def test_header_is_the_original_table_1_plus_blend(tmp_path):
+    path = tmp_path / "s.csv"
+    csvio.write_scene(path, Scene([Shape.of(2)]), filename="a.png")
+    assert path.read_text().splitlines()[0] == HEADER + ",blend"
+
+
+def test_reads_an_original_row_without_blend(tmp_path):
+    path = tmp_path / "orig.csv"
+    path.write_text(HEADER + "\n" + ORIGINAL_ROW + "\n")
+    scene = csvio.read_scene(path)
+    (s,) = scene.shapes
+    assert (s.index, s.op, s.blend) == (2, Op.UNION, 0.0)
+    assert s.dims[0] == 3.1 and s.hsv == (0.42, 1.0, 1.0)
+    assert scene.camera == Camera()
+
+
+def test_multi_image_file_groups_rows_by_filename_in_order(tmp_path):
+    rows = [ORIGINAL_ROW.replace("shape_7", n) for n in ("b", "a", "b")]
+    path = tmp_path / "m.csv"
+    path.write_text(HEADER + "\n" + "\n".join(rows) + "\n")
+    scenes = csvio.read_scenes(path)
+    assert list(scenes) == ["b.png", "a.png"]
+    assert [len(s.shapes) for s in scenes.values()] == [2, 1]
+    assert csvio.read_scene(path, 1).name == "a.png"
+    assert csvio.read_scene(path, "b.png").name == "b.png"
+    with pytest.raises(SceneError, match="no image 'c.png'"):
+        csvio.read_scene(path, "c.png")
+
+
+def test_legacy_subtract_reads_the_original_reversed_meaning():
+    text = HEADER + "\n" + ORIGINAL_ROW + "\n" + ORIGINAL_ROW.replace(",2,0,", ",13,2,") + "\n"
+    assert csvio.parse(text)["shape_7.png"].shapes[1].op == Op.SUBTRACT
+    legacy = csvio.parse(text, legacy_subtract=True)["shape_7.png"]
+    assert legacy.shapes[1].op == Op.SUBTRACT_REVERSED
+    out = csvio.format_scenes({"shape_7.png": legacy}, legacy_subtract=True)
+    assert out.splitlines()[2].split(",")[2] == "2"
+
+
+@pytest.mark.parametrize("row, column, message", [
+    (ORIGINAL_ROW.replace(",2,0,", ",99,0,"), "shape", "unknown shape index 99"),
+    (ORIGINAL_ROW.replace(",2,0,", ",2,7,"), "operation", "unknown operation 7"),
+    (ORIGINAL_ROW.replace(",3.1,", ",nan,"), "a", "not a finite number"),
+    (ORIGINAL_ROW.replace(",3.1,", ",-3.1,"), "a", "outside"),
+    (ORIGINAL_ROW.replace(",3.1,", ",abc,"), "a", "'abc' is not a number"),
+    (ORIGINAL_ROW.replace(",0.42,", ",1.5,"), "hue", "outside \\[0, 1\\]"),
+    (ORIGINAL_ROW.replace(",2,0,", ",2.5,0,"), "shape", "not a whole number"),
+    (ORIGINAL_ROW + ",1,2", None, None),        # ragged: more fields than the header
+])
+def test_errors_name_row_and_column(row, column, message):
+    text = HEADER + "\n" + ORIGINAL_ROW + "\n" + row + "\n"
+    if message is None:   # ragged row: the parser's own message, still a SceneError
+        with pytest.raises(SceneError):
+            csvio.parse(text)
+        return
+    with pytest.raises(SceneError, match=message) as e:
+        csvio.parse(text)
+    assert "row 2" in str(e.value) and f"column '{column}'" in str(e.value)
+    assert e.value.row == 2 and e.value.column == column
+
+
+@pytest.mark.parametrize("text, message", [
+    ("", "empty"),
+    (HEADER + "\n", "no rows"),
+    ("filename,shape\nx.png,2\n", "lacks column"),
+    (HEADER + ",cam_x\n" + ORIGINAL_ROW + ",1\n", "camera columns must all be present"),
+])
+def test_file_level_errors(text, message):
+    with pytest.raises(SceneError, match=message):
+        csvio.parse(text)
+
+
+def test_missing_file_and_binary_file(tmp_path):
+    with pytest.raises(SceneError, match="no such file"):
+        csvio.read_scenes(tmp_path / "nope.csv")
+    bad = tmp_path / "bad.csv"
+    bad.write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe\x00")
+    with pytest.raises(SceneError):
+        csvio.read_scenes(bad)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.text(max_size=400))
+def test_fuzzed_text_never_escapes_as_anything_but_scene_error(text):
+    try:
+        scenes = csvio.parse(text)
+    except SceneError:
+        return
+    for sc in scenes.values():
+        sc.validate()
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.sampled_from(["2", "-1", "x", "", "nan", "1e400", "0.5", "3", '"', ",", "13"]),
+                min_size=24, max_size=26))
+def test_fuzzed_rows_with_the_right_header(cells):
+    try:
+        csvio.parse(HEADER + "\n" + ",".join(cells) + "\n")
+    except SceneError:
+        pass
+
+
+def test_failed_save_keeps_the_old_file(tmp_path, monkeypatch):
+    path = tmp_path / "scene.csv"
+    csvio.write_scene(path, Scene([Shape.of(2)]), filename="a.png")
+    before = path.read_text()
+
+    def disk_full(*_a, **_k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr("pathlib.Path.write_text", disk_full)
+    with pytest.raises(OSError, match="No space"):
+        csvio.write_scene(path, Scene([Shape.of(13)]), filename="a.png")
+    assert path.read_text() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["scene.csv"]
+
+
+def test_invalid_scene_is_not_written(tmp_path):
+    path = tmp_path / "scene.csv"
+    with pytest.raises(SceneError, match="not a finite number"):
+        csvio.write_scene(path, Scene([Shape.of(2, position=(math.nan, 0, 0))]))
+    assert not path.exists()

@@ -1,0 +1,139 @@
+"""The GLSL renderer against analytic answers: projected areas, depths, ids, determinism."""
+import math
+
+import numpy as np
+import pytest
+
+from sdfcore import codegen
+from sdfcore.render import Renderer, ShaderError
+from sdfcore.scene import Camera, Op, Scene, Shape
+
+
+def sphere_disc_area(radius, distance, fov_y, height):
+    """Pixels covered by a sphere centred on the optical axis (a disc on the image plane)."""
+    half_angle = math.asin(radius / distance)
+    r_px = math.tan(half_angle) / math.tan(math.radians(fov_y) / 2) * height / 2
+    return math.pi * r_px ** 2
+
+
+@pytest.mark.parametrize("radius, size", [(2.0, (512, 512)), (3.0, (640, 400))])
+def test_sphere_covers_its_projected_disc(renderer, radius, size):
+    scene = Scene([Shape.of(2, slots={"a": radius})])
+    res = renderer.render(scene, *size)
+    expected = sphere_disc_area(radius, math.dist((5, 5, -10), (0, 0, 0)), 60, size[1])
+    assert res.mask.sum() == pytest.approx(expected, rel=0.01)
+    ys, xs = np.nonzero(res.mask)
+    # centred on the image
+    assert xs.mean() == pytest.approx(size[0] / 2 - 0.5, abs=0.5)
+    assert ys.mean() == pytest.approx(size[1] / 2 - 0.5, abs=0.5)
+
+
+def test_depth_and_distance_at_the_centre(renderer):
+    scene = Scene([Shape.of(2, slots={"a": 2.0})])
+    res = renderer.render(scene, 257, 257)
+    d = math.dist((5, 5, -10), (0, 0, 0))
+    assert res.distance[128, 128] == pytest.approx(d - 2.0, abs=2e-3)
+    assert res.depth[128, 128] == pytest.approx(d - 2.0, abs=2e-3)
+    assert res.distance[0, 0] == 0 and not res.mask[0, 0]
+
+
+def test_same_scene_renders_identical_pixels(renderer):
+    scene = Scene([Shape.of(13, rotation=(20, 30, 40), rgb=(0.2, 0.5, 0.9)),
+                   Shape.of(2, position=(1, 1, 0), blend=0.5, op=Op.SUBTRACT)])
+    a = renderer.render(scene, 200, 150)
+    b = renderer.render(scene, 200, 150)
+    assert np.array_equal(a.colour, b.colour) and np.array_equal(a.depth, b.depth)
+    assert a.colour.shape == (150, 200, 3)
+
+
+def test_shape_ids_and_screen_orientation(renderer):
+    """Unity convention: from the default camera +x is to the right, +y up."""
+    cam = Camera(position=(0, 0, -10))
+    scene = Scene([Shape.of(2, slots={"a": 1.0}, position=(2.5, 0, 0)),
+                   Shape.of(2, slots={"a": 1.0}, position=(0, 2.5, 0))], camera=cam)
+    res = renderer.render(scene, 256, 256)
+    ys, xs = np.nonzero(res.shape_id == 0)
+    assert xs.mean() > 170 and abs(ys.mean() - 127.5) < 2
+    ys, xs = np.nonzero(res.shape_id == 1)
+    assert ys.mean() < 85 and abs(xs.mean() - 127.5) < 2
+    assert set(np.unique(res.shape_id)) == {-1, 0, 1}
+
+
+def test_parameter_edit_does_not_recompile(gl_ctx):
+    r = Renderer(gl_ctx)
+    scene = Scene([Shape.of(2), Shape.of(13, position=(2, 0, 0))])
+    r.render(scene, 64, 64)
+    scene.shapes[0].dims = (3.0,) + scene.shapes[0].dims[1:]
+    scene.shapes[1].position = (1, 1, 1)
+    scene.shapes[1].hsv = (0.5, 1, 1)
+    r.render(scene, 64, 64)
+    assert r.compiles == 1
+    scene.shapes[1].op = Op.SUBTRACT
+    r.render(scene, 64, 64)
+    assert r.compiles == 2
+
+
+def test_failed_compile_keeps_the_last_good_program(gl_ctx, monkeypatch):
+    r = Renderer(gl_ctx)
+    good = Scene([Shape.of(2)])
+    first = r.render(good, 64, 64)
+    real = codegen.fragment_source
+    monkeypatch.setattr(codegen, "fragment_source",
+                        lambda scene, cull=True: real(scene, cull).replace("mapD(p)", "mapD(p, oops)"))
+    broken = Scene([Shape.of(13)])
+    res = r.render(broken, 64, 64)
+    assert r.error is not None and "oops" in r.error
+    assert np.array_equal(res.colour, first.colour)       # still the sphere
+    fresh = Renderer(gl_ctx)
+    with pytest.raises(ShaderError):
+        fresh.render(broken, 64, 64)
+
+
+def test_culling_does_not_change_the_picture(gl_ctx, monkeypatch):
+    rng = np.random.default_rng(3)
+    shapes = [Shape.of(int(rng.choice([0, 2, 13])), position=tuple(rng.uniform(-4, 4, 3)),
+                       rotation=tuple(rng.uniform(0, 90, 3)), op=Op(int(rng.choice([0, 0, 0, 2]))),
+                       blend=float(rng.choice([0, 0.4])), rgb=tuple(rng.uniform(0, 1, 3)))
+              for _ in range(12)]
+    shapes[0].op = Op.UNION
+    shapes.append(Shape.of(2, slots={"a": 4.5}, op=Op.INTERSECT, blend=0.2))
+    scene = Scene(shapes)
+    culled = Renderer(gl_ctx).render(scene, 160, 120)
+    real = codegen.fragment_source
+    monkeypatch.setattr(codegen, "fragment_source", lambda s, cull=True: real(s, cull=False))
+    plain = Renderer(gl_ctx).render(scene, 160, 120)
+    assert plain.mask.sum() > 2000
+    assert (culled.mask != plain.mask).sum() <= 3
+    diff = np.abs(culled.colour.astype(int) - plain.colour.astype(int))
+    assert (diff > 8).any(-1).mean() < 0.002
+
+
+def test_lighting_switches_change_the_image(renderer):
+    scene = Scene([Shape.of(13, slots={"a": 1.0}, position=(0, 1.2, 0)),
+                   Shape.of(0, slots={"a": 3.0, "b": 0.2}, position=(0, -0.2, 0))])
+    full = renderer.render(scene, 128, 128).colour.astype(int)
+    scene.settings.shadows = False
+    no_shadow = renderer.render(scene, 128, 128).colour.astype(int)
+    scene.settings.original_look = True
+    original = renderer.render(scene, 128, 128)
+    assert (np.abs(full - no_shadow).sum(-1) > 30).sum() > 50       # a cast shadow vanished
+    # the original look is Lambert only: albedo (white) times cos, nothing else
+    n_dot_l = 0.707 / np.linalg.norm((0.5, -0.707, 0.5))
+    top = original.colour[original.mask & (original.shape_id == 0)]
+    assert np.abs(top.max(0) / 255 - n_dot_l).max() < 0.02
+
+
+def test_empty_scene_is_all_sky(renderer):
+    res = renderer.render(Scene([]), 32, 32)
+    assert not res.mask.any()
+    # the original's gradient: white at the top, (0.863, 0.983, 1) at the bottom
+    assert res.colour[0, 0].tolist() == pytest.approx([255, 255, 255], abs=2)
+    assert res.colour[-1, 0].tolist() == pytest.approx([220, 251, 255], abs=2)
+
+
+def test_leading_intersect_leaves_nothing_as_in_the_original(renderer):
+    res = renderer.render(Scene([Shape.of(2, op=Op.INTERSECT)]), 32, 32)
+    assert not res.mask.any()
+    legacy = renderer.render(Scene([Shape.of(2, op=Op.SUBTRACT_REVERSED)]), 64, 64)
+    plain = renderer.render(Scene([Shape.of(2)]), 64, 64)
+    assert np.array_equal(legacy.mask, plain.mask)     # shape minus nothing is the shape
