@@ -210,3 +210,73 @@ def step_scale(scene: Scene) -> float:
     """Under-relax the march where some distance in the scene is not exact."""
     inexact = any(s.primitive.kind != "exact" or s.blend > 0 for s in scene.visible_shapes())
     return 0.85 if inexact else 1.0
+
+
+# --- the interpreter: one shader for every scene (the baseline bench/render.py measures) ------
+
+def interpreter_source(max_shapes: int) -> str:
+    """A fragment shader that loops over shapes and switches on their index at run time.
+
+    Built from the same library and table as the specialised shader; it exists so that the
+    specialisation's gain is measured rather than assumed.
+    """
+    cases = []
+    for p in prims.PRIMITIVES:
+        args = ", ".join(["q"] + [f"dm[{sl.index}]" for sl in p.slots])
+        cases.append(f"        case {p.index}: d = {p.fn}({args}); break;")
+    ops = "\n".join(f"        case {int(op)}: r = {fn}(acc, d, k); break;" for op, fn in OP_FUNCTIONS.items())
+    fold = f"""
+struct ShapeData {{ mat4 inv; vec4 dims[3]; vec4 col; vec4 meta; }};
+layout(std140) uniform Shapes {{ ShapeData u_shapes[{max_shapes}]; }};
+uniform int u_count;
+
+float shapeDistance(int i, vec3 p) {{
+    vec3 q = (u_shapes[i].inv * vec4(p, 1.0)).xyz;
+    float dm[12];
+    for (int j = 0; j < 12; j++) dm[j] = u_shapes[i].dims[j / 4][j % 4];
+    float d = {EMPTY};
+    switch (int(u_shapes[i].meta.x)) {{
+{chr(10).join(cases)}
+    }}
+    return d;
+}}
+
+vec2 fold(float acc, float d, int op, float k) {{
+    vec2 r = vec2(acc, 0.0);
+    switch (op) {{
+{ops}
+    }}
+    return r;
+}}
+
+float mapD(vec3 p) {{
+    float acc = {EMPTY};
+    for (int i = 0; i < u_count; i++)
+        acc = fold(acc, shapeDistance(i, p), int(u_shapes[i].meta.y), u_shapes[i].col.w).x;
+    return acc;
+}}
+
+vec4 mapDC(vec3 p, out float id) {{
+    float acc = {EMPTY}; vec3 col = vec3(1.0); id = -1.0;
+    for (int i = 0; i < u_count; i++) {{
+        vec2 r = fold(acc, shapeDistance(i, p), int(u_shapes[i].meta.y), u_shapes[i].col.w);
+        acc = r.x; col = mix(col, u_shapes[i].col.rgb, r.y);
+        if (r.y > 0.5) id = float(i);
+    }}
+    return vec4(acc, col);
+}}
+"""
+    names = {p.fn for p in prims.PRIMITIVES} | set(OP_FUNCTIONS.values())
+    return (GLSL_VERSION + "precision highp float;\n\n" + select(names) + fold + "\n"
+            + shader_text("raymarch.glsl"))
+
+
+def pack_interpreter(scene: Scene, max_shapes: int) -> np.ndarray:
+    """Uniform block for interpreter_source: like pack_shapes, the last vec4 = (index, op)."""
+    data = np.zeros((max_shapes, FLOATS_PER_SHAPE), np.float32)
+    packed = pack_shapes(scene)
+    shapes = scene.visible_shapes()
+    data[:len(shapes)] = packed[:len(shapes)]
+    for i, s in enumerate(shapes):
+        data[i, 32:36] = (s.index, int(s.op), 0, 0)
+    return data

@@ -1,6 +1,13 @@
 // Sphere tracing, normals, soft shadows, ambient occlusion and shading.
 // sdfcore/codegen.py inserts the scene's generated mapD (distance) and mapDC (distance, colour,
-// shape id as an out parameter) before this file; both are built from primitives.glsl and ops.glsl only.
+// shape id as an out parameter) before this file; both are built from primitives.glsl and
+// ops.glsl only.
+//
+// Why one loop: GLSL compilers inline every call, so a scene's mapD called from the march, the
+// bisection, four normal taps, the shadow and the occlusion loops would be copied a dozen times,
+// and a 64-shape scene would compile for tens of seconds and thrash the instruction cache.
+// Here every distance of a pixel is taken at the single mapD call site of one loop that walks
+// through the phases below; the code of the scene exists once (plus once in mapDC).
 
 uniform vec3 u_cam_pos;
 uniform vec3 u_cam_fwd;
@@ -12,7 +19,7 @@ uniform vec3 u_light_dir;       // the way the light travels
 uniform vec3 u_light_col;
 uniform float u_ambient;
 uniform int u_max_steps;
-uniform float u_hit_eps;
+uniform float u_hit_eps;        // relative: a hit is d < eps * max(1, t)
 uniform float u_max_dist;
 uniform float u_step_scale;     // < 1 under-relaxes for scenes with bound distances
 uniform int u_shadows;
@@ -25,67 +32,15 @@ in vec2 v_uv;
 layout(location = 0) out vec4 f_colour;
 layout(location = 1) out vec4 f_data;    // (ray distance, shape id, hit, view depth)
 
-// Returns the ray distance of the first hit, or -1. A step that lands inside the surface
-// (possible only where the distance is not a true bound) is undone by bisection, so the hit is
-// never taken past the surface.
-float march(vec3 ro, vec3 rd) {
-    float t = 0.0;
-    float prev = 0.0;
-    for (int i = 0; i < u_max_steps; i++) {
-        vec3 p = ro + rd * t;
-        float d = mapD(p);
-        float eps = u_hit_eps * max(1.0, t);
-        if (d < -eps && i > 0) {
-            float a = prev, b = t;
-            for (int j = 0; j < 12; j++) {
-                float m = 0.5 * (a + b);
-                if (mapD(ro + rd * m) < 0.0) b = m; else a = m;
-            }
-            return a;
-        }
-        if (d < eps) return t;
-        prev = t;
-        t += d * u_step_scale;
-        if (t > u_max_dist) break;
-    }
-    return -1.0;
-}
-
-vec3 calcNormal(vec3 p, float t) {
-    // tetrahedral central differences: four evaluations, no bias toward any axis
-    float h = 5e-4 * max(1.0, t);
-    const vec2 k = vec2(1.0, -1.0);
-    return normalize(k.xyy * mapD(p + k.xyy * h) + k.yyx * mapD(p + k.yyx * h) +
-                     k.yxy * mapD(p + k.yxy * h) + k.xxx * mapD(p + k.xxx * h));
-}
-
-float softShadow(vec3 ro, vec3 rd, float tmin, float tmax) {
-    // Inigo Quilez's improved soft shadow (penumbra from the closest approach)
-    float res = 1.0;
-    float t = tmin;
-    float ph = 1e10;
-    for (int i = 0; i < 64 && t < tmax; i++) {
-        float h = mapD(ro + rd * t);
-        if (h < 1e-4) return 0.0;
-        float y = h * h / (2.0 * ph);
-        float d = sqrt(max(h * h - y * y, 0.0));
-        res = min(res, 8.0 * d / max(1e-4, t - y));
-        ph = h;
-        t += clamp(h, 0.02, 1.0);
-    }
-    return clamp(res, 0.0, 1.0);
-}
-
-float ambientOcclusion(vec3 p, vec3 n) {
-    float occ = 0.0;
-    float sca = 1.0;
-    for (int i = 0; i < 5; i++) {
-        float h = 0.02 + 0.15 * float(i);
-        occ += (h - mapD(p + n * h)) * sca;
-        sca *= 0.85;
-    }
-    return clamp(1.0 - 1.5 * occ, 0.0, 1.0);
-}
+const int MARCH = 0;
+const int BISECT = 1;      // a step landed inside (only where a distance is not a true bound)
+const int NORMAL = 2;      // tetrahedral central differences: four taps, no axis bias
+const int SHADOW = 3;      // Inigo Quilez's improved soft shadow
+const int OCCLUSION = 4;   // five taps along the normal
+const int DONE = 5;
+const int BISECT_STEPS = 12;
+const int SHADOW_STEPS = 64;
+const int AO_TAPS = 5;
 
 vec3 sky(vec2 uv) {
     return mix(u_sky_bottom, u_sky_top, uv.y);
@@ -97,29 +52,98 @@ void main() {
     vec3 rd = normalize(u_cam_fwd + ndc.x * u_tan_half_fov * aspect * u_cam_right
                         + ndc.y * u_tan_half_fov * u_cam_up);
     vec3 ro = u_cam_pos;
-    float t = march(ro, rd);
-    if (t < 0.0) {
+    vec3 tl = -normalize(u_light_dir);
+    bool shade_extra = u_original_look == 0;
+
+    int phase = MARCH;
+    int k = 0;
+    int steps = 0;
+    bool hit = false;
+    float t = 0.0, prev = 0.0, lo = 0.0, hi = 0.0, h = 0.0;
+    vec3 p = ro, n = vec3(0.0, 1.0, 0.0), nsum = vec3(0.0);
+    float sha = 1.0, st = 0.02, sph = 1e10;
+    float occ = 0.0, sca = 1.0;
+    int budget = u_max_steps + BISECT_STEPS + 4 + SHADOW_STEPS + AO_TAPS + 2;
+
+    for (int it = 0; it < budget; it++) {
+        // the point this iteration samples, by phase
+        vec3 tap = vec3(((k + 1) & 2) == 0 ? 1.0 : -1.0, (k & 2) == 0 ? -1.0 : 1.0,
+                        (k == 1 || k == 3) ? 1.0 : -1.0);
+        vec3 q;
+        if (phase == MARCH) q = ro + rd * t;
+        else if (phase == BISECT) q = ro + rd * (0.5 * (lo + hi));
+        else if (phase == NORMAL) q = p + tap * h;
+        else if (phase == SHADOW) q = p + n * 2e-3 + tl * st;
+        else q = p + n * (0.02 + 0.15 * float(k));
+
+        float d = mapD(q);
+
+        int next = phase;
+        if (phase == MARCH) {
+            float eps = u_hit_eps * max(1.0, t);
+            if (d < -eps && steps > 0) {
+                lo = prev; hi = t; k = 0; next = BISECT;
+            } else if (d < eps) {
+                hit = true; next = NORMAL;
+            } else {
+                prev = t;
+                t += d * u_step_scale;
+                steps++;
+                if (t > u_max_dist || steps >= u_max_steps) next = DONE;
+            }
+        } else if (phase == BISECT) {
+            float m = 0.5 * (lo + hi);
+            if (d < 0.0) hi = m; else lo = m;
+            if (++k == BISECT_STEPS) { t = lo; hit = true; next = NORMAL; }
+        } else if (phase == NORMAL) {
+            nsum += tap * d;
+            if (++k == 4) {
+                n = normalize(nsum);
+                next = !shade_extra ? DONE : (u_shadows != 0 ? SHADOW : (u_ao != 0 ? OCCLUSION : DONE));
+            }
+        } else if (phase == SHADOW) {
+            if (d < 1e-4) { sha = 0.0; k = SHADOW_STEPS; }
+            else {
+                float y = d * d / (2.0 * sph);
+                float e = sqrt(max(d * d - y * y, 0.0));
+                sha = min(sha, 8.0 * e / max(1e-4, st - y));
+                sph = d;
+                st += clamp(d, 0.02, 1.0);
+                k++;
+            }
+            if (k >= SHADOW_STEPS || st > 40.0) next = u_ao != 0 ? OCCLUSION : DONE;
+        } else if (phase == OCCLUSION) {
+            float hh = 0.02 + 0.15 * float(k);
+            occ += (hh - d) * sca;
+            sca *= 0.85;
+            if (++k == AO_TAPS) next = DONE;
+        }
+        if (next != phase) {
+            if (next == NORMAL) { p = ro + rd * t; h = 5e-4 * max(1.0, t); nsum = vec3(0.0); }
+            k = 0;
+            phase = next;
+        }
+        if (phase == DONE) break;
+    }
+
+    if (!hit) {
         f_colour = vec4(sky(v_uv), 1.0);
         f_data = vec4(0.0, -1.0, 0.0, 0.0);
         return;
     }
-    vec3 p = ro + rd * t;
-    vec3 n = calcNormal(p, t);
     float id;
-    vec4 dc = mapDC(p, id);
-    vec3 albedo = dc.yzw;
-    vec3 tl = -normalize(u_light_dir);
+    vec3 albedo = mapDC(p, id).yzw;
     float lambert = max(dot(n, tl), 0.0);
     vec3 col;
-    if (u_original_look != 0) {
+    if (!shade_extra) {
         col = albedo * lambert;
     } else {
-        float sha = u_shadows != 0 ? softShadow(p + n * 2e-3, tl, 0.02, 40.0) : 1.0;
-        float occ = u_ao != 0 ? ambientOcclusion(p, n) : 1.0;
+        sha = u_shadows != 0 ? clamp(sha, 0.0, 1.0) : 1.0;
+        float ao = u_ao != 0 ? clamp(1.0 - 1.5 * occ, 0.0, 1.0) : 1.0;
         float skyLight = 0.5 + 0.5 * n.y;
-        vec3 h = normalize(tl - rd);
-        float spec = pow(max(dot(n, h), 0.0), 32.0) * lambert * sha;
-        col = albedo * (u_light_col * lambert * sha + u_ambient * occ * skyLight * u_sky_bottom)
+        vec3 hv = normalize(tl - rd);
+        float spec = pow(max(dot(n, hv), 0.0), 32.0) * lambert * sha;
+        col = albedo * (u_light_col * lambert * sha + u_ambient * ao * skyLight * u_sky_bottom)
               + 0.15 * spec * u_light_col;
     }
     f_colour = vec4(clamp(col, 0.0, 1.0), 1.0);

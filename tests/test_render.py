@@ -79,7 +79,8 @@ def test_failed_compile_keeps_the_last_good_program(gl_ctx, monkeypatch):
     first = r.render(good, 64, 64)
     real = codegen.fragment_source
     monkeypatch.setattr(codegen, "fragment_source",
-                        lambda scene, cull=True: real(scene, cull).replace("mapD(p)", "mapD(p, oops)"))
+                        lambda scene, cull=True: real(scene, cull).replace("float mapD(vec3 p) {",
+                                                                       "float mapD(vec3 p) { oops;"))
     broken = Scene([Shape.of(13)])
     res = r.render(broken, 64, 64)
     assert r.error is not None and "oops" in r.error
