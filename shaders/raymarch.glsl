@@ -39,7 +39,7 @@ const int SHADOW = 3;      // Inigo Quilez's improved soft shadow
 const int OCCLUSION = 4;   // five taps along the normal
 const int DONE = 5;
 const int BISECT_STEPS = 12;
-const int SHADOW_STEPS = 64;
+const int SHADOW_STEPS = 96;
 const int AO_TAPS = 5;
 
 vec3 sky(vec2 uv) {
@@ -106,9 +106,9 @@ void main() {
             else {
                 float y = d * d / (2.0 * sph);
                 float e = sqrt(max(d * d - y * y, 0.0));
-                sha = min(sha, 8.0 * e / max(1e-4, st - y));
+                sha = min(sha, 16.0 * e / max(1e-4, st - y));
                 sph = d;
-                st += clamp(d, 0.02, 1.0);
+                st += clamp(d, 0.005, 0.5);
                 k++;
             }
             if (k >= SHADOW_STEPS || st > 40.0) next = u_ao != 0 ? OCCLUSION : DONE;
@@ -138,7 +138,7 @@ void main() {
     if (!shade_extra) {
         col = albedo * lambert;
     } else {
-        sha = u_shadows != 0 ? clamp(sha, 0.0, 1.0) : 1.0;
+        sha = u_shadows != 0 ? smoothstep(0.0, 1.0, clamp(sha, 0.0, 1.0)) : 1.0;
         float ao = u_ao != 0 ? clamp(1.0 - 1.5 * occ, 0.0, 1.0) : 1.0;
         float skyLight = 0.5 + 0.5 * n.y;
         vec3 hv = normalize(tl - rd);
