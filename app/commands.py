@@ -99,6 +99,25 @@ class MoveShape(Command):
         state.selection = self.src
 
 
+class ReplaceShapes(Command):
+    """All shapes at once (image to model); undo brings the previous scene back."""
+
+    def __init__(self, shapes: Sequence[Shape], label: str = "replace shapes"):
+        super().__init__()
+        self.shapes, self.label = [s.copy() for s in shapes], label
+        self._before: list[Shape] = []
+        self._selection_before: Optional[int] = None
+
+    def apply(self, state):
+        self._before, self._selection_before = list(state.scene.shapes), state.selection
+        state.scene.shapes[:] = [s.copy() for s in self.shapes]
+        state.selection = 0 if self.shapes else None
+
+    def revert(self, state):
+        state.scene.shapes[:] = self._before
+        state.selection = self._selection_before
+
+
 class EditShape(Command):
     """Replace one shape by an edited copy; same-key edits during one drag merge."""
 

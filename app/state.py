@@ -53,6 +53,7 @@ class EditorState:
         self.jobs = JobRunner()
         self.quit_requested = False
         self.confirm_quit = False            # the unsaved-changes guard is showing
+        self.pending_action = None           # what runs after the guard (None: quit)
         self.recovery_offer: Optional[Path] = None
         self.screenshot_request: Optional[str] = None
         self.image_overlay = None            # (image HxWx3 uint8, mask HxW bool, info) from predict
@@ -257,6 +258,7 @@ class EditorState:
         """True when the window may close now; otherwise the unsaved-changes guard shows."""
         if self.dirty:
             self.confirm_quit = True
+            self.pending_action = None
             return False
         self.quit_requested = True
         return True

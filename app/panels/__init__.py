@@ -1,0 +1,72 @@
+"""Panels: plain functions of the editor state (and the app's services), one file per panel.
+
+``draw_all`` lays them out like Blender or Unity: a menu bar, the outliner on the left, the
+viewport in the middle, the inspector (with Render, Jobs and Dataset tabs) on the right and a
+status bar along the bottom.
+"""
+from __future__ import annotations
+
+from imgui_bundle import imgui
+
+from . import (inspector, integrations, jobs_panel, menu, modals, outliner, render_panel,
+               shortcuts, viewport_panel)
+
+LEFT_WIDTH = 250
+RIGHT_WIDTH = 340
+STATUS_HEIGHT = 24
+
+FIXED = (imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_collapse
+         | imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_bring_to_front_on_focus)
+
+
+def draw_all(state, app) -> None:
+    shortcuts.handle(state, app)
+    menu_height = menu.draw(state, app)
+    w, h = app.size
+    body_h = h - menu_height - STATUS_HEIGHT
+    imgui.set_next_window_pos((0, menu_height))
+    imgui.set_next_window_size((LEFT_WIDTH, body_h))
+    if imgui.begin("Outliner", None, FIXED)[0]:
+        outliner.draw(state, app)
+    imgui.end()
+
+    imgui.set_next_window_pos((w - RIGHT_WIDTH, menu_height))
+    imgui.set_next_window_size((RIGHT_WIDTH, body_h))
+    if imgui.begin("Properties", None, FIXED)[0]:
+        if imgui.begin_tab_bar("tabs"):
+            if imgui.begin_tab_item("Inspector")[0]:
+                inspector.draw(state, app)
+                imgui.end_tab_item()
+            if imgui.begin_tab_item("Render")[0]:
+                render_panel.draw(state, app)
+                imgui.end_tab_item()
+            jobs_label = f"Jobs ({sum(j.active for j in state.jobs.jobs)})###Jobs"
+            if imgui.begin_tab_item(jobs_label)[0]:
+                jobs_panel.draw(state, app)
+                imgui.end_tab_item()
+            if imgui.begin_tab_item("Dataset")[0]:
+                integrations.draw_dataset(state, app)
+                imgui.end_tab_item()
+            imgui.end_tab_bar()
+    imgui.end()
+
+    app.viewport_rect = (LEFT_WIDTH, menu_height, w - LEFT_WIDTH - RIGHT_WIDTH, body_h)
+    viewport_panel.draw(state, app, app.viewport_rect)
+    _status_bar(state, app, h)
+    modals.draw(state, app)
+    integrations.draw_dialogs(state, app)
+
+
+def _status_bar(state, app, h) -> None:
+    w = app.size[0]
+    imgui.set_next_window_pos((0, h - STATUS_HEIGHT))
+    imgui.set_next_window_size((w, STATUS_HEIGHT))
+    flags = FIXED | imgui.WindowFlags_.no_title_bar | imgui.WindowFlags_.no_scrollbar
+    imgui.push_style_var(imgui.StyleVar_.window_padding, (8, 4))
+    if imgui.begin("##status", None, flags)[0]:
+        st = app.viewport.stats
+        imgui.text(f"{state.title}   |   {len(state.scene.shapes)} shapes   |   "
+                   f"viewport {st.width}x{st.height} ({st.scale:.0%}) {st.seconds * 1000:.0f} ms   |   "
+                   f"{state.status}")
+    imgui.end()
+    imgui.pop_style_var()

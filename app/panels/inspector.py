@@ -1,0 +1,97 @@
+"""The inspector: everything about the selected shape, with the table's labels and ranges."""
+from __future__ import annotations
+
+import colorsys
+
+from imgui_bundle import imgui
+
+from sdfcore import primitives as prims
+from sdfcore.scene import OP_NAMES, Op
+
+KIND_WARNINGS = {
+    "bound": ("Distance is a bound, not exact: the viewport marches with smaller steps, soft "
+              "shadows and blends are approximate, and a mesh narrow band may need a finer voxel."),
+    "unsigned": ("Distance is unsigned (no inside): it renders as a thin surface, cannot be "
+                 "subtracted or intersected meaningfully, and meshing gives a double-walled shell."),
+}
+WARNING = (1.0, 0.75, 0.25, 1.0)
+
+
+def _continuous() -> bool:
+    return imgui.is_item_active()
+
+
+def draw(state, app) -> None:
+    s = state.selected
+    if s is None:
+        imgui.text_disabled("Nothing selected. Click a shape in the viewport or the outliner.")
+        return
+    i = state.selection
+    p = s.primitive
+    imgui.text(f"Shape {i}: {p.name}")
+    # shape index: name and index
+    imgui.set_next_item_width(-1)
+    if imgui.begin_combo("##primitive", f"{p.name} ({p.index})"):
+        for q in sorted(prims.PRIMITIVES, key=lambda q: q.index):
+            if imgui.selectable(f"{q.name} ({q.index})", q.index == p.index)[0] and q.index != p.index:
+                state.change_primitive(i, q.index)
+        imgui.end_combo()
+    if p.kind in KIND_WARNINGS:
+        imgui.push_style_color(imgui.Col_.text, WARNING)
+        imgui.text_wrapped(f"{p.kind.upper()}: {KIND_WARNINGS[p.kind]}")
+        imgui.pop_style_color()
+    if p.note:
+        imgui.text_wrapped(p.note)
+
+    changed, name = imgui.input_text("name", s.name)
+    if changed:
+        state.edit_shape(i, key="name", continuous=True, name=name)
+
+    imgui.separator_text("Transform")
+    changed, pos = imgui.drag_float3("position", list(s.position), 0.02, -1000.0, 1000.0, "%.3f")
+    if changed:
+        state.edit_shape(i, key="position", continuous=_continuous(), position=tuple(pos))
+    changed, rot = imgui.drag_float3("rotation", list(s.rotation), 0.5, -360.0, 360.0, "%.1f deg")
+    if changed:
+        state.edit_shape(i, key="rotation", continuous=_continuous(), rotation=tuple(rot))
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("Euler degrees, applied Z then X then Y (as Unity)")
+
+    imgui.separator_text("Dimensions")
+    for slot in p.slots:
+        value = s.dims[slot.index]
+        hi = slot.hi if slot.hi < prims.BIG else max(10.0, value * 2)
+        lo = slot.lo if slot.lo > -prims.BIG else min(-10.0, value * 2)
+        changed, v = imgui.slider_float(f"{slot.label} ({slot.key})", value, lo, hi, "%.3f")
+        if changed:
+            state.set_dim(i, slot.index, min(max(v, slot.lo), slot.hi), continuous=_continuous())
+        if imgui.is_item_hovered():
+            rng = f"valid [{slot.lo:g}, {slot.hi:g}]"
+            if slot.gen:
+                rng += f"; original generator [{slot.gen[0]:g}, {slot.gen[1]:g}]"
+            imgui.set_tooltip(rng + "; Ctrl+click to type a value")
+
+    imgui.separator_text("Combination")
+    ops = [Op.UNION, Op.INTERSECT, Op.SUBTRACT] + ([Op.SUBTRACT_REVERSED] if s.op == Op.SUBTRACT_REVERSED else [])
+    current = ops.index(Op(int(s.op)))
+    changed, k = imgui.combo("operation", current, [OP_NAMES[o] for o in ops])
+    if changed:
+        state.edit_shape(i, key="op", op=ops[k])
+    changed, blend = imgui.slider_float("blend", s.blend, 0.0, 1.0, "%.3f")
+    if changed:
+        state.edit_shape(i, key="blend", continuous=_continuous(), blend=min(max(blend, 0.0), 1.0))
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("Smooth blend of distance and colour with everything before this shape")
+
+    imgui.separator_text("Colour")
+    changed, rgb = imgui.color_edit3("colour", list(s.rgb))
+    if changed:
+        hsv = colorsys.rgb_to_hsv(*[min(max(c, 0.0), 1.0) for c in rgb])
+        state.edit_shape(i, key="colour", continuous=_continuous(), hsv=tuple(hsv))
+    changed, hsv = imgui.slider_float3("h s v", list(s.hsv), 0.0, 1.0, "%.3f")
+    if changed:
+        state.edit_shape(i, key="colour", continuous=_continuous(),
+                         hsv=tuple(min(max(c, 0.0), 1.0) for c in hsv))
+    changed, vis = imgui.checkbox("visible", s.visible)
+    if changed:
+        state.toggle_visible(i)
