@@ -1,0 +1,256 @@
+"""Many images per draw-and-readback: a tile atlas rendered by one dataset-wide program.
+
+Random CSG scenes almost never share a structure (17 types x 3 operations per slot), so one
+program per ``Scene.structure_key`` would compile for nearly every image. Instead this module
+generates, from the same GLSL library as ``codegen``, one *slot* program per (slot count, shape
+types, operations): the scene map loops over the shapes in the uniform block and dispatches on
+each slot's type and operation, with ``codegen``'s bounding-sphere culling. Every image of a
+dataset then shares one program and differs only in uniform data; images are drawn as tiles of
+one large framebuffer (one viewport each, ``raymarch.glsl`` unchanged) and read back at once.
+
+A tile's pixels do not depend on its neighbours; ``generate`` still puts image k at tile
+``k % tiles`` so that its bytes cannot depend on how a run was sharded or resumed.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import codegen
+from ..scene import OP_FUNCTIONS, Op, Scene
+
+FLOATS_PER_SLOT = codegen.FLOATS_PER_SHAPE + 4   # + vec4 kind (type case, operation)
+ATLAS_PIXELS = 2048 * 2048                        # framebuffer size limit per batch
+MAX_TILES = 256
+FAR_MARGIN = "0.25"                               # world units; far above any hit epsilon
+
+
+def slot_map_source(types: tuple[int, ...], ops: tuple[int, ...], slots: int) -> str:
+    """mapD / mapDC over `slots` uniform-block shapes of the given primitive types and ops."""
+    from .. import primitives as prims
+    lines = ["struct SlotShape { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; vec4 kind; };",
+             f"layout(std140) uniform Shapes {{ SlotShape u_shapes[{slots}]; }};",
+             "uniform int u_count;", "",
+             "float slotDistance(int i, vec3 p) {",
+             "    vec3 q = (u_shapes[i].inv * vec4(p, 1.0)).xyz;",
+             "    int t = int(u_shapes[i].kind.x + 0.5);"]
+    for case, index in enumerate(types):
+        p = prims.get(index)
+        args = ", ".join(["q"] + [f"u_shapes[i].dims[{s.index // 4}].{'xyzw'[s.index % 4]}"
+                                  for s in p.slots])
+        lines.append(f"    if (t == {case}) return {p.fn}({args});   // {p.name}")
+    lines += [f"    return {codegen.EMPTY:.1f};", "}", "",
+              "vec2 slotOp(int op, float acc, float d, float k) {"]
+    for op in ops:
+        lines.append(f"    if (op == {op}) return {OP_FUNCTIONS[Op(op)]}(acc, d, k);")
+    lines += ["    return vec2(acc, 0.0);", "}", ""]
+    # The culling follows codegen._shape_code (a shape whose bounding sphere lies beyond what it
+    # could change is skipped; an intersect far outside uses the sphere's distance as its lower
+    # bound) and adds one rule: a hard union farther than FAR_MARGIN outside its sphere also
+    # stands in for that lower bound. The march stays conservative, and at every point where a
+    # hit, a normal or a colour is decided (mapD < hit epsilon << FAR_MARGIN) the exact distance
+    # is used, so only the step count of rays far from a shape changes: the sky gets cheap.
+    loop = """    float acc = %.1f;
+    for (int i = 0; i < u_count; i++) {
+        int op = int(u_shapes[i].kind.y + 0.5);
+        float k = u_shapes[i].col.w;
+        float bd = length(p - u_shapes[i].bound.xyz) - u_shapes[i].bound.w;
+        if (op == 0 && bd >= acc + k) continue;
+        if (op == 2 && bd >= k - acc) continue;
+        float d = bd;   // an if, not ?:, so the distance function is really skipped
+        if (!((op == 1 && bd > %s) || (op == 0 && k <= 0.0 && bd > %s))) d = slotDistance(i, p);
+        vec2 r = slotOp(op, acc, d, k);
+        acc = r.x;%s
+    }""" % (codegen.EMPTY, codegen.CULL_MARGIN, FAR_MARGIN, "%s")
+    lines.append("float mapD(vec3 p) {\n" + loop % "" + "\n    return acc;\n}\n")
+    colour = ("\n        col = mix(col, u_shapes[i].col.rgb, r.y);"
+              "\n        if (r.y > 0.5) id = float(i);")
+    lines.append("vec4 mapDC(vec3 p, out float id) {\n    vec3 col = vec3(1.0); id = -1.0;\n"
+                 + loop % colour + "\n    return vec4(acc, col);\n}\n")
+    return "\n".join(lines)
+
+
+def slot_fragment_source(types, ops, slots) -> str:
+    from .. import primitives as prims
+    names = {prims.get(t).fn for t in types} | {OP_FUNCTIONS[Op(o)] for o in ops}
+    return (codegen.GLSL_VERSION + "precision highp float;\n\n" + codegen.select(names) + "\n"
+            + slot_map_source(tuple(types), tuple(ops), slots) + "\n"
+            + codegen.shader_text("raymarch.glsl"))
+
+
+@dataclass(frozen=True)
+class SlotProgramKey:
+    types: tuple[int, ...]
+    ops: tuple[int, ...]
+    slots: int
+
+
+def pack_slots(scene: Scene, key: SlotProgramKey) -> np.ndarray:
+    """Uniform-block contents for one scene, float32 (slots, 40): codegen's layout + kind."""
+    data = np.zeros((key.slots, FLOATS_PER_SLOT), np.float32)
+    shapes = scene.visible_shapes()
+    if len(shapes) > key.slots:
+        raise ValueError(f"scene has {len(shapes)} shapes; the program holds {key.slots}")
+    if shapes:
+        data[:len(shapes), :codegen.FLOATS_PER_SHAPE] = codegen.pack_shapes(scene)[:len(shapes)]
+    for i, s in enumerate(shapes):
+        if s.index not in key.types:
+            raise ValueError(f"shape {s.index} is not among the program's types {key.types}")
+        if int(s.op) not in key.ops:
+            raise ValueError(f"operation {int(s.op)} is not among the program's {key.ops}")
+        data[i, 36] = key.types.index(s.index)
+        data[i, 37] = int(s.op)
+    return data
+
+
+def atlas_grid(width: int, height: int) -> tuple[int, int]:
+    """(columns, rows) of tiles per batch for this image size; depends on the size only."""
+    n = max(1, min(MAX_TILES, ATLAS_PIXELS // (width * height)))
+    cols = max(1, min(n, 2048 // width))
+    rows = max(1, min(n // cols, 2048 // height))
+    return cols, rows
+
+
+class BatchRenderer:
+    """Renders lists of scenes into (B, H, W, 3) uint8 arrays through tile atlases."""
+
+    def __init__(self, renderer=None):
+        from ..render import default_renderer
+        self.renderer = renderer or default_renderer()
+        self.ctx = self.renderer.ctx
+        self._programs: dict[SlotProgramKey, object] = {}
+        self._atlas: dict[tuple, tuple] = {}
+        self.compiles = 0
+        align = self.ctx.info.get("GL_UNIFORM_BUFFER_OFFSET_ALIGNMENT", 256)
+        self._align = max(16, int(align))
+
+    def program(self, key: SlotProgramKey):
+        prog = self._programs.get(key)
+        if prog is None:
+            from ..render import ShaderError
+            try:
+                prog = self.ctx.program(vertex_shader=codegen.VERTEX_SOURCE,
+                                        fragment_shader=slot_fragment_source(*_key_tuple(key)))
+            except Exception as e:  # the driver's log is the useful part
+                raise ShaderError(str(e)) from e
+            self._programs[key] = prog
+            self.compiles += 1
+        return prog
+
+    def _framebuffer(self, width, height, masks):
+        key = (width, height, masks)
+        if key not in self._atlas:
+            colour = self.ctx.texture((width, height), 4)
+            attachments = [colour]
+            data = None
+            if masks:
+                data = self.ctx.texture((width, height), 4, dtype="f4")
+                attachments.append(data)
+            self._atlas[key] = (self.ctx.framebuffer(attachments), colour, data)
+        return self._atlas[key]
+
+    def render(self, scenes: list[Scene], width: int, height: int, key: SlotProgramKey,
+               tiles: list[int] | None = None, masks: bool = False):
+        """Colour (B, H, W, 3) uint8 and, with masks, shape id + 1 per pixel (B, H, W) uint8.
+
+        `tiles` gives each scene's tile in the atlas (default: in order); a new atlas pass
+        starts whenever a tile index does not increase.
+        """
+        cols, rows = atlas_grid(width, height)
+        per_atlas = cols * rows
+        n = len(scenes)
+        if tiles is None:
+            tiles = [i % per_atlas for i in range(n)]
+        if len(tiles) != n or any(not 0 <= t < per_atlas for t in tiles):
+            raise ValueError(f"need one tile index in 0..{per_atlas - 1} per scene")
+        out = np.empty((n, height, width, 3), np.uint8)
+        ids = np.zeros((n, height, width), np.uint8) if masks else None
+        prog = self.program(key)
+        vao = self.renderer._vao(prog)
+        prog["Shapes"].binding = 0
+        stride = -(-key.slots * FLOATS_PER_SLOT * 4 // self._align) * self._align
+        start = 0
+        while start < n:
+            end = start + 1
+            while end < n and tiles[end] > tiles[end - 1]:
+                end += 1
+            self._pass(scenes[start:end], tiles[start:end], width, height, cols, key, prog, vao,
+                       stride, out[start:end], ids[start:end] if masks else None)
+            start = end
+        return out, ids
+
+    def _pass(self, scenes, tiles, width, height, cols, key, prog, vao, stride, out, ids):
+        used_rows = tiles[-1] // cols + 1
+        rows = atlas_grid(width, height)[1]
+        fbo, colour, data = self._framebuffer(cols * width, rows * height, ids is not None)
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0)
+        blob = np.zeros((len(scenes), stride // 4), np.float32)
+        for j, sc in enumerate(scenes):
+            blob[j, :key.slots * FLOATS_PER_SLOT] = pack_slots(sc, key).ravel()
+        ubo = self.ctx.buffer(blob.tobytes())
+        try:
+            for j, (sc, t) in enumerate(zip(scenes, tiles)):
+                self.renderer.set_uniforms(prog, sc, width, height)
+                prog["u_count"].value = len(sc.visible_shapes())
+                ubo.bind_to_uniform_block(0, offset=j * stride, size=stride)
+                fbo.viewport = ((t % cols) * width, (t // cols) * height, width, height)
+                vao.render(vertices=3)
+            shape = (used_rows * height, cols * width, 4)
+            region = (0, 0, cols * width, used_rows * height)
+            rgba = np.frombuffer(fbo.read(viewport=region, components=4), np.uint8).reshape(shape)
+            d = None
+            if ids is not None:
+                d = np.frombuffer(fbo.read(viewport=region, components=4, attachment=1,
+                                           dtype="f4"), np.float32).reshape(shape)
+        finally:
+            ubo.release()
+        for j, t in enumerate(tiles):
+            x, y = (t % cols) * width, (t // cols) * height
+            out[j] = rgba[y:y + height, x:x + width, :3][::-1]
+            if ids is not None:
+                tile = d[y:y + height, x:x + width][::-1]
+                ids[j] = np.where(tile[..., 2] > 0.5, tile[..., 1] + 1.5, 0).astype(np.uint8)
+
+
+def _key_tuple(key: SlotProgramKey):
+    return key.types, key.ops, key.slots
+
+
+def key_for(scenes: list[Scene]) -> SlotProgramKey:
+    """The smallest slot program that renders all the scenes."""
+    types = sorted({s.index for sc in scenes for s in sc.visible_shapes()})
+    ops = sorted({int(s.op) for sc in scenes for s in sc.visible_shapes()} | {0})
+    slots = max([len(sc.visible_shapes()) for sc in scenes] + [1])
+    return SlotProgramKey(tuple(types), tuple(ops), slots)
+
+
+_DEFAULT: BatchRenderer | None = None
+
+
+def default_batch_renderer() -> BatchRenderer:
+    global _DEFAULT
+    if _DEFAULT is None:
+        _DEFAULT = BatchRenderer()
+    return _DEFAULT
+
+
+def render_batch(scenes: list[Scene], resolution=(128, 128), masks: bool = False,
+                 key: SlotProgramKey | None = None, renderer: BatchRenderer | None = None):
+    """Render scenes to uint8 (B, H, W, 3); with masks=True returns (images, ids (B, H, W)).
+
+    ids holds the visible shape's index + 1 per pixel, 0 where no surface is hit. `key`
+    (default: fitted to these scenes) selects the slot program; pass one key for a whole
+    dataset so every image comes from the same program.
+    """
+    if isinstance(resolution, int):
+        resolution = (resolution, resolution)
+    w, h = (int(v) for v in resolution)
+    scenes = list(scenes)
+    if not scenes:
+        empty = np.zeros((0, h, w, 3), np.uint8)
+        return (empty, np.zeros((0, h, w), np.uint8)) if masks else empty
+    br = renderer or default_batch_renderer()
+    images, ids = br.render(scenes, w, h, key or key_for(scenes), masks=masks)
+    return (images, ids) if masks else images
