@@ -49,6 +49,7 @@ class EditorApp:
         self.nav = panels.viewport_panel.Navigation()
         self.last_screenshot: Optional[np.ndarray] = None
         self.features = panels.integrations.Features()
+        self.rects: dict[str, tuple] = {}        # widget rectangles by name, see panels.mark
 
     # --- the loop's questions ---------------------------------------------------------------
     def poke(self) -> None:

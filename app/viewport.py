@@ -49,14 +49,18 @@ class Viewport:
         if self._tex_size == (w, h):
             return
         import moderngl
-        for obj in (self.fbo, self.colour, self.data):
-            if obj is not None:
-                obj.release()
+        old = (self.fbo, self.colour, self.data)
         self.colour = self.ctx.texture((w, h), 4)
         self.colour.filter = (moderngl.LINEAR, moderngl.LINEAR)
         self.data = self.ctx.texture((w, h), 4, dtype="f4")
         self.data.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.fbo = self.ctx.framebuffer([self.colour, self.data])
+        # bind the new one before releasing the old: moderngl re-binds the last bound
+        # framebuffer after creating one, and a deleted one is a GL error
+        self.fbo.use()
+        for obj in old:
+            if obj is not None:
+                obj.release()
         self._tex_size = (w, h)
 
     def choose_scale(self, width: int, height: int, interacting: bool, adaptive: bool) -> float:

@@ -8,8 +8,15 @@ from __future__ import annotations
 
 from imgui_bundle import imgui
 
-from . import (inspector, integrations, jobs_panel, menu, modals, outliner, render_panel,
-               shortcuts, viewport_panel)
+
+def mark(app, key: str) -> None:
+    """Remember where the last widget was drawn (tests click there; costs a dict write)."""
+    app.rects[key] = (tuple(imgui.get_item_rect_min()), tuple(imgui.get_item_rect_max()))
+
+
+# mark() comes first: the panels import it
+from . import (inspector, integrations, jobs_panel, menu, modals, outliner,  # noqa: E402
+               render_panel, shortcuts, viewport_panel)
 
 LEFT_WIDTH = 250
 RIGHT_WIDTH = 340

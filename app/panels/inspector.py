@@ -8,6 +8,8 @@ from imgui_bundle import imgui
 from sdfcore import primitives as prims
 from sdfcore.scene import OP_NAMES, Op
 
+from . import mark
+
 KIND_WARNINGS = {
     "bound": ("Distance is a bound, not exact: the viewport marches with smaller steps, soft "
               "shadows and blends are approximate, and a mesh narrow band may need a finer voxel."),
@@ -63,6 +65,7 @@ def draw(state, app) -> None:
         hi = slot.hi if slot.hi < prims.BIG else max(10.0, value * 2)
         lo = slot.lo if slot.lo > -prims.BIG else min(-10.0, value * 2)
         changed, v = imgui.slider_float(f"{slot.label} ({slot.key})", value, lo, hi, "%.3f")
+        mark(app, f"inspector.dim.{slot.key}")
         if changed:
             state.set_dim(i, slot.index, min(max(v, slot.lo), slot.hi), continuous=_continuous())
         if imgui.is_item_hovered():

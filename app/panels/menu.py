@@ -56,13 +56,17 @@ def primitive_groups():
     return groups
 
 
-def add_menu(state) -> None:
+def add_menu(state, app) -> None:
+    from . import mark
     for title, items in primitive_groups():
-        if imgui.begin_menu(title):
+        opened = imgui.begin_menu(title)
+        mark(app, f"add.{title}")
+        if opened:
             for p in items:
                 label = f"{p.name}  ({p.index})" + ("  *" if p.dataset else "")
                 if imgui.menu_item(label, "", False)[0]:
                     state.add_primitive(p.index)
+                mark(app, f"add.{p.name}")
                 if p.note and imgui.is_item_hovered():
                     imgui.set_tooltip(p.note)
             imgui.end_menu()
@@ -115,7 +119,7 @@ def draw(state, app) -> float:
                 state.delete_selected()
             imgui.end_menu()
         if imgui.begin_menu("Add"):
-            add_menu(state)
+            add_menu(state, app)
             imgui.end_menu()
         if imgui.begin_menu("View"):
             from ..camera import PRESETS

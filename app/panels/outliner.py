@@ -11,10 +11,12 @@ OP_GLYPH = {Op.UNION: "+", Op.INTERSECT: "&", Op.SUBTRACT: "-", Op.SUBTRACT_REVE
 
 
 def draw(state, app) -> None:
+    from . import mark
     if imgui.button("Add"):
         imgui.open_popup("add_popup")
+    mark(app, "outliner.add")
     if imgui.begin_popup("add_popup"):
-        menu.add_menu(state)
+        menu.add_menu(state, app)
         imgui.end_popup()
     has = state.selected is not None
     for label, action, enabled, tip in (
@@ -48,6 +50,7 @@ def draw(state, app) -> None:
             imgui.push_style_color(imgui.Col_.text, imgui.get_style_color_vec4(imgui.Col_.text_disabled))
         if imgui.selectable(label, state.selection == i)[0]:
             state.select(i)
+        mark(app, f"outliner.row{i}")
         if not s.visible:
             imgui.pop_style_color()
         # drag a row onto another to reorder
