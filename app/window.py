@@ -145,7 +145,12 @@ def run_editor(path: Optional[str] = None, *, frames: Optional[int] = None,
                   "`xvfb-run`, use `--screenshot OUT.png` for a headless capture, or "
                   "`sdfnet render` for a plain render.", file=sys.stderr)
             return 2
-    wnd = create_window(size, headless)
+    try:
+        wnd = create_window(size, headless)
+    except (ValueError, RuntimeError, Exception) as e:  # noqa: BLE001 - glfw/EGL say why
+        where = "EGL (headless)" if headless else f"DISPLAY={os.environ.get('DISPLAY')}"
+        print(f"sdfnet edit: could not open an OpenGL 3.3 window on {where}: {e}", file=sys.stderr)
+        return 1
     state = EditorState(state_dir=Path(state_dir) if state_dir else None)
     app = EditorApp(wnd.ctx, state, wnd.size)
     config = EditorWindow(app, ctx=wnd.ctx, wnd=wnd)
@@ -192,7 +197,7 @@ def run_editor(path: Optional[str] = None, *, frames: Optional[int] = None,
             app.frame(wnd.fbo)
         app.first_frame_seconds = first_frame
         if os.environ.get("SDFNET_EDIT_TIMING"):
-            print(f"first frame {first_frame:.3f} s, {n} frames", file=sys.stderr)
+            print(f"first frame {first_frame:.3f} s after run_editor; {n} frames", file=sys.stderr)
     finally:
         if state.quit_requested or scripted:
             pass

@@ -19,7 +19,7 @@ from . import (inspector, integrations, jobs_panel, menu, modals, outliner,  # n
                render_panel, shortcuts, viewport_panel)
 
 LEFT_WIDTH = 250
-RIGHT_WIDTH = 340
+RIGHT_WIDTH = 360
 STATUS_HEIGHT = 24
 
 FIXED = (imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_collapse
@@ -40,6 +40,7 @@ def draw_all(state, app) -> None:
     imgui.set_next_window_pos((w - RIGHT_WIDTH, menu_height))
     imgui.set_next_window_size((RIGHT_WIDTH, body_h))
     if imgui.begin("Properties", None, FIXED)[0]:
+        imgui.push_item_width(-135)          # leave room for the labels on the right
         if imgui.begin_tab_bar("tabs"):
             if imgui.begin_tab_item("Inspector")[0]:
                 inspector.draw(state, app)
@@ -55,6 +56,7 @@ def draw_all(state, app) -> None:
                 integrations.draw_dataset(state, app)
                 imgui.end_tab_item()
             imgui.end_tab_bar()
+        imgui.pop_item_width()
     imgui.end()
 
     app.viewport_rect = (LEFT_WIDTH, menu_height, w - LEFT_WIDTH - RIGHT_WIDTH, body_h)

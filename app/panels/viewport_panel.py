@@ -208,10 +208,11 @@ def _overlay(state, app, x, y, w, h) -> None:
     last = app.viewport.stats
     imgui.text(f"UI {times[-1] if len(times) else 0:.1f} ms  render {last.seconds * 1000:.0f} ms"
                f" @ {last.scale:.0%}")
-    flags = (implot.Flags_.no_title | implot.Flags_.no_legend | implot.Flags_.no_inputs
+    flags = (implot.Flags_.no_title | implot.Flags_.no_inputs
              | implot.Flags_.no_frame | implot.Flags_.no_menus)
     if implot.begin_plot("##frametime", (235, 95), flags):
         implot.setup_axes("", "ms", implot.AxisFlags_.no_tick_labels, implot.AxisFlags_.auto_fit)
+        implot.setup_legend(implot.Location_.north_west)
         if len(times) > 1:
             implot.plot_line("ui", np.ascontiguousarray(times))
         if len(vtimes) > 1:
