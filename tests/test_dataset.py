@@ -87,3 +87,112 @@ def test_csv_header_and_values_rerender_same_pixels(dataset, batch, renderer):
         diff = np.abs(ref - images[k])
         assert (diff > 24).mean() < 0.01, k
         assert diff.mean() < 1.5, k
+
+
+def without_shards(digest: dict) -> dict:
+    return {k: v for k, v in digest.items() if not k.startswith("shards/")}
+
+
+def test_shards_are_disjoint_and_their_union_is_the_dataset(dataset, tmp_path, batch):
+    out, _ = dataset
+    target = tmp_path / "sharded"
+    seen = set()
+    for i in range(3):
+        manifest = generate(small(), target, shard=f"{i}/3", renderer=batch)
+        names = {p.name for p in (target / "images").iterdir()}
+        assert manifest["complete"] is (i == 2)
+        assert (target / "dataset.csv").exists() is (i == 2)
+        assert not (names - {image_name(k) for k in range(10)})
+        new = names - seen
+        assert len(new) == len(range(i * 10 // 3, (i + 1) * 10 // 3))
+        seen |= names
+    assert without_shards(tree_digest(out)) == without_shards(tree_digest(target))
+
+
+def test_resume_keeps_finished_images_and_equals_an_uninterrupted_run(dataset, tmp_path, batch):
+    out, _ = dataset
+    target = tmp_path / "resumed"
+    calls = []
+
+    def die_after_first_batch(fraction, message):
+        calls.append(fraction)
+        if len(calls) == 2:           # 0.0 at the start, then after the first batch of 4
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        generate(small(), target, renderer=batch, batch=4, progress=die_after_first_batch)
+    manifest = json.loads((target / "manifest.json").read_text())
+    assert manifest["complete"] is False
+    assert not (target / "dataset.csv").exists()
+    first = sorted((target / "images").iterdir())
+    assert 1 <= len(first) <= 8
+    stamps = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in first}
+    # debris of a run killed mid-write: a temp file and a truncated image
+    (target / "images" / ".shape_9.png.tmp").write_bytes(b"\x89PNG half")
+    (target / "images" / "shape_9.png").write_bytes(
+        (out / "images" / "shape_9.png").read_bytes()[:50])
+    manifest = generate(small(), target, renderer=batch, batch=4)
+    assert manifest["complete"] is True
+    for p in first:
+        assert (p.stat().st_ino, p.stat().st_mtime_ns) == stamps[p.name], "redid a finished image"
+    digest = tree_digest(target)
+    assert not any(".tmp" in k for k in digest)
+    assert without_shards(digest) == without_shards(tree_digest(out))
+
+
+def test_other_options_in_an_existing_folder_are_refused(dataset):
+    out, _ = dataset
+    from sdfcore.dataset import DatasetError
+    with pytest.raises(DatasetError, match="differs in: seed"):
+        generate(small(seed=12), out)
+    with pytest.raises(DatasetError, match="max_shapes"):
+        generate(small(max_shapes=2), out)
+
+
+def test_unwritable_path_fails_clearly_and_writes_nothing(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(OSError, match="cannot write the dataset"):
+        generate(small(), blocker / "ds")
+    with pytest.raises(Exception, match="not a folder"):
+        generate(small(), blocker)
+    assert blocker.read_text() == "x"
+
+
+def test_full_disk_leaves_an_incomplete_dataset_then_resumes(tmp_path, batch, monkeypatch,
+                                                             dataset):
+    import errno
+    from sdfcore.dataset import generator
+    real_open = open
+    written = []
+
+    def fake_open(path, mode="r", *a, **kw):
+        if "w" in mode and str(path).endswith(".png.tmp"):
+            written.append(path)
+            if len(written) > 3:
+                raise OSError(errno.ENOSPC, "No space left on device")
+        return real_open(path, mode, *a, **kw)
+
+    monkeypatch.setattr(generator, "open", fake_open, raising=False)
+    target = tmp_path / "full"
+    with pytest.raises(OSError, match="disk full"):
+        generate(small(), target, renderer=batch, workers=1)
+    assert json.loads((target / "manifest.json").read_text())["complete"] is False
+    assert not (target / "dataset.csv").exists()
+    assert not list((target / "images").glob(".*.tmp"))
+    monkeypatch.undo()
+    generate(small(), target, renderer=batch)
+    assert without_shards(tree_digest(target)) == without_shards(tree_digest(dataset[0]))
+
+
+def test_cli_generates_and_reports_bad_options(tmp_path, capsys):
+    from sdfcore.cli import main
+    assert main(["dataset", "--out", str(tmp_path / "c"), "--size", "3", "--seed", "2",
+                 "--resolution", "24", "--shapes", "sphere,box", "--no-orientation"]) == 0
+    rows = (tmp_path / "c" / "dataset.csv").read_text().splitlines()[1:]
+    assert {r.split(",")[1] for r in rows} <= {"2", "13"}
+    assert main(["dataset", "--out", str(tmp_path / "d"), "--size", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "'size'" in err and not (tmp_path / "d").exists()
+    assert main(["dataset", "--out", str(tmp_path / "e"), "--shapes", "999"]) == 2
+    assert "unknown shape index 999" in capsys.readouterr().err

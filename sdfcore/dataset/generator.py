@@ -195,11 +195,12 @@ def done_images(out: Path, ks: range, masks: bool) -> set[int]:
 
 # --- the generator ------------------------------------------------------------------------------
 def generate(options: DatasetOptions, out_dir, *, shard=None, progress=None, cancel=None,
-             workers: int = 2, renderer=None) -> dict:
+             workers: int = 2, renderer=None, batch: int | None = None) -> dict:
     """Generate (or resume) the dataset, or one shard of it; returns the manifest.
 
     `progress(fraction, message)` and `cancel.is_set()` as in sdfcore.jobs; a cancelled or
-    failed run leaves finished images in place and the manifest marked incomplete.
+    failed run leaves finished images in place and the manifest marked incomplete. `batch`
+    caps the images per draw (default: a full atlas); it changes no byte of the output.
     """
     from .batch_render import BatchRenderer, SlotProgramKey, atlas_grid
     options.validate()
@@ -222,7 +223,7 @@ def generate(options: DatasetOptions, out_dir, *, shard=None, progress=None, can
     written = 0
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
         pending = []
-        for chunk in _atlas_chunks(todo, per_atlas):
+        for chunk in _atlas_chunks(todo, per_atlas, batch or per_atlas):
             check(cancel)
             scenes = [sample_scene(options, k) for k in chunk]
             images, ids = br.render(scenes, w, h, key, tiles=[k % per_atlas for k in chunk],
@@ -243,11 +244,11 @@ def generate(options: DatasetOptions, out_dir, *, shard=None, progress=None, can
     return manifest
 
 
-def _atlas_chunks(todo: list[int], per_atlas: int):
+def _atlas_chunks(todo: list[int], per_atlas: int, most: int):
     """The images still to do, grouped by atlas block k // per_atlas (one pass each)."""
     chunk: list[int] = []
     for k in todo:
-        if chunk and k // per_atlas != chunk[0] // per_atlas:
+        if chunk and (k // per_atlas != chunk[0] // per_atlas or len(chunk) >= most):
             yield chunk
             chunk = []
         chunk.append(k)
