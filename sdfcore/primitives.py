@@ -341,3 +341,37 @@ def table_rows() -> list[dict]:
                    "max": s.hi, "dataset_range": list(s.gen) if s.gen else None}
                   for s in p.slots],
     } for p in PRIMITIVES]
+
+
+def markdown_table() -> str:
+    """The table as Markdown, as docs/primitives.md holds it (`python -m sdfcore.primitives`)."""
+    lines = ["| # | name | function | kind | slots: label = default [valid range] (dataset range) |",
+             "|---|---|---|---|---|"]
+    for p in PRIMITIVES:
+        slots = "; ".join(
+            f"{s.key} {s.label} = {s.default:g} [{s.lo:g}, {s.hi:g}]"
+            + (f" ({s.gen[0]:g}..{s.gen[1]:g})" if s.gen else "") for s in p.slots)
+        name = p.name + (f" (orig. {p.legacy_name})" if p.legacy_name else "")
+        name += " ★" if p.dataset else ""
+        lines.append(f"| {p.index} | {name} | `{p.fn}` | {p.kind} | {slots} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_docs_table(path: str) -> None:
+    """Replace the table between the markers of docs/primitives.md with the current one."""
+    from pathlib import Path
+    from .io_utils import atomic_write_text
+    text = Path(path).read_text()
+    start, end = "<!-- table:start -->\n", "<!-- table:end -->"
+    if start not in text or end not in text:
+        raise ValueError(f"{path}: no '{start.strip()}' ... '{end}' markers")
+    head, rest = text.split(start, 1)
+    atomic_write_text(path, head + start + markdown_table() + end + rest.split(end, 1)[1])
+
+
+if __name__ == "__main__":
+    import sys
+    if sys.argv[1:2] == ["--docs"]:
+        write_docs_table(sys.argv[2] if len(sys.argv) > 2 else "docs/primitives.md")
+    else:
+        print(markdown_table(), end="")

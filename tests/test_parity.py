@@ -246,3 +246,21 @@ def test_mixed_chain_glsl_matches_torch(gl_eval):
     d_t, c_t = evaluate(scene, pts)
     assert np.max(np.abs(d_gl - d_t)) <= REL_TOL * 8.0
     assert np.mean(np.max(np.abs(c_gl - c_t), axis=1) < 1e-4) > 0.99
+
+
+@pytest.mark.parametrize("p", prims.PRIMITIVES, ids=IDS)
+def test_gradients_reach_every_parameter_and_are_finite(p):
+    """The image-to-model refinement differentiates distances and colours by every parameter."""
+    from sdfcore.evaluate import SceneTensors, evaluate_tensors
+    shape = shape_cases(p)[1].copy(blend=0.3)
+    scene = Scene(shapes=[Shape.of(2, slots={"a": 0.5}, position=(4, 4, 4)), shape])
+    st = SceneTensors.from_scene(scene, dtype=torch.float64, requires_grad=True)
+    lo, hi = local_box(p, shape.dims)
+    pts = torch.tensor(sample_box(lo, hi, 500, np.random.default_rng(p.index)) + shape.position)
+    d, rgb = evaluate_tensors(st, pts)
+    (d.sum() + rgb.sum()).backward()
+    for t in st.parameters():
+        assert t.grad is not None and torch.all(torch.isfinite(t.grad)), p.name
+    used = [s.index for s in p.slots]
+    assert torch.any(st.dims.grad[1, used] != 0), f"{p.name}: no gradient reaches its dimensions"
+    assert torch.any(st.position.grad[1] != 0)

@@ -113,3 +113,10 @@ def test_renders_with_defaults_under_default_camera(renderer, p):
         assert cover < 0.6, f"{p.name} fills {cover:.2f} of the image"
         # the hit pixels' shape id is this shape
         assert np.all(res.shape_id[res.mask] == 0)
+
+
+def test_docs_hold_the_current_table():
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "docs" / "primitives.md").read_text()
+    table = text.split("<!-- table:start -->\n", 1)[1].split("<!-- table:end -->", 1)[0]
+    assert table == prims.markdown_table(), "regenerate with: python -m sdfcore.primitives"
