@@ -1,0 +1,222 @@
+"""Scene -> mesh, and mesh -> file with a quality report: what the CLI and the editor call."""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..io_utils import atomic_write_text
+from ..jobs import check
+from ..scene import Scene, SceneError
+from . import quality
+from .band import build_band
+from .field import SceneField, torch_threads
+from .grid import make_grid
+from .writers import (check_destination, mesh_format, ply_point_cloud_bytes, to_trimesh,
+                      write_mesh, write_npy)
+
+BLOCK = 16            # cells per marching-cubes block (bench/mesh.py measured 8, 16, 32)
+QUALITY_SAMPLES = 20_000
+
+
+def _stage(progress, cancel, fraction, message):
+    check(cancel)
+    if progress:
+        progress(fraction, message)
+
+
+def _sub(progress, a, b):
+    """A progress callback mapping [0, 1] onto [a, b] of the caller's."""
+    if not progress:
+        return None
+    return lambda f, msg="": progress(a + (b - a) * f, msg)
+
+
+def _decimate(vertices, faces, budget: int):
+    import fast_simplification
+    v, f = fast_simplification.simplify(np.ascontiguousarray(vertices, np.float64),
+                                        np.ascontiguousarray(faces, np.int64),
+                                        target_count=int(budget))
+    return np.asarray(v, float), np.asarray(f, np.int64)
+
+
+def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=False,
+          bounds=None, measure=True, progress=None, cancel=None, block=BLOCK, cull=True,
+          threads=1, samples=QUALITY_SAMPLES):
+    """(trimesh mesh, report dict). The steps and their timings are in the report."""
+    t_start = time.perf_counter()
+    times = {}
+    if triangles is not None and int(triangles) < 4:
+        raise ValueError(f"triangle budget must be at least 4, got {triangles}")
+    scene.validate()
+    field = SceneField(scene)
+    grid = make_grid(scene, resolution=resolution, voxel=voxel, bounds=bounds, block=block)
+    _stage(progress, cancel, 0.0, "narrow band")
+    with torch_threads(threads):
+        t = time.perf_counter()
+        band = build_band(field, grid, _sub(progress, 0.0, 0.45), cancel, cull)
+        times["band"] = time.perf_counter() - t
+        _stage(progress, cancel, 0.45, "dual contouring" if sharp else "marching cubes")
+        t = time.perf_counter()
+        if sharp:
+            from .dual import dual_contour_band
+            vertices, faces = dual_contour_band(field, band, _sub(progress, 0.45, 0.6), cancel)
+        else:
+            from .extract import marching_cubes_band
+            vertices, faces = marching_cubes_band(band, _sub(progress, 0.45, 0.6), cancel)
+        times["extract"] = time.perf_counter() - t
+        if len(faces) == 0:
+            raise SceneError("the scene has no surface inside the bounds "
+                             f"{np.round(grid.lo, 4).tolist()} - {np.round(grid.hi, 4).tolist()}")
+        report = {"scene": scene.name, "method": "dual contouring" if sharp else "marching cubes",
+                  "voxel": grid.voxel, "cells": [int(c) for c in grid.cells],
+                  "bounds": [grid.lo.tolist(), grid.hi.tolist()],
+                  "samples_evaluated": int(band.samples), "dense_samples": grid.dense_samples(),
+                  "shapes_per_sample": band.mean_shapes}
+        truth = None
+        if measure:
+            _stage(progress, cancel, 0.6, "true-surface samples")
+            t = time.perf_counter()
+            truth = quality.true_surface(field, band.voxels, grid, samples)
+            times["truth"] = time.perf_counter() - t
+        if triangles is not None and len(faces) > int(triangles):
+            before = None
+            if measure:
+                _stage(progress, cancel, 0.65, "measuring before decimation")
+                before = quality.measure(field, vertices, faces, truth, grid.voxel, samples)
+            _stage(progress, cancel, 0.7, f"decimating to {int(triangles)} triangles")
+            t = time.perf_counter()
+            n_before = len(faces)
+            vertices, faces = _decimate(vertices, faces, int(triangles))
+            times["decimate"] = time.perf_counter() - t
+            report["decimation"] = {"budget": int(triangles), "triangles_before": int(n_before)}
+            if before:
+                report["decimation"]["before"] = before
+        _stage(progress, cancel, 0.8, "colours and normals")
+        t = time.perf_counter()
+        _, colours, grad = field.attributes(vertices, precise=False)
+        normals = grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-12)
+        mesh = to_trimesh(vertices, faces, normals, colours)
+        times["attributes"] = time.perf_counter() - t
+        report.update(quality.topology(vertices, faces))
+        if measure:
+            _stage(progress, cancel, 0.85, "measuring against the SDF")
+            t = time.perf_counter()
+            report.update(quality.measure(field, vertices, faces, truth, grid.voxel, samples))
+            times["quality"] = time.perf_counter() - t
+            if "before" in report.get("decimation", {}):
+                b = report["decimation"]["before"]
+                report["decimation"]["cost_hausdorff"] = report["hausdorff"] - b["hausdorff"]
+                report["decimation"]["cost_chamfer_l1"] = report["chamfer_l1"] - b["chamfer_l1"]
+    times["total"] = time.perf_counter() - t_start
+    report["time_s"] = times
+    return mesh, report
+
+
+def mesh_scene(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=False,
+               bounds=None, measure=False, progress=None, cancel=None, **options):
+    """The scene as an in-memory trimesh (welded, vertex colours and SDF normals).
+
+    With measure=True the quality report is in ``mesh.metadata["report"]``.
+    """
+    mesh, report = build(scene, resolution=resolution, voxel=voxel, triangles=triangles,
+                         sharp=sharp, bounds=bounds, measure=measure, progress=progress,
+                         cancel=cancel, **options)
+    mesh.metadata["report"] = report
+    return mesh
+
+
+def export_mesh(scene: Scene, path, *, resolution=None, voxel=None, triangles=None, sharp=False,
+                bounds=None, report_path=None, progress=None, cancel=None) -> dict:
+    """Mesh `scene` and write it to `path` (.obj, .ply, .stl, .glb); returns the quality report.
+
+    Raises ``jobs.Cancelled`` (writing nothing) when `cancel` is set, SceneError for an empty or
+    unbounded scene (give `bounds`), ValueError / OSError for a bad path or format.
+    """
+    kind = mesh_format(path)
+    check_destination(path)
+    if report_path is not None:
+        check_destination(report_path)
+    mesh, report = build(scene, resolution=resolution, voxel=voxel, triangles=triangles,
+                         sharp=sharp, bounds=bounds, measure=True, progress=progress,
+                         cancel=cancel)
+    _stage(progress, cancel, 0.95, f"writing {Path(path).name}")
+    t = time.perf_counter()
+    write_mesh(mesh, path)
+    report["time_s"]["write"] = time.perf_counter() - t
+    report["time_s"]["total"] += report["time_s"]["write"]
+    report.update(path=str(path), format=kind)
+    if report_path is not None:
+        atomic_write_text(report_path, json.dumps(report, indent=2) + "\n")
+    if progress:
+        progress(1.0, "done")
+    return report
+
+
+def write_point_cloud(scene: Scene, path, *, points=100_000, resolution=None, voxel=None,
+                      bounds=None, seed=0, progress=None, cancel=None) -> dict:
+    """Points on the true surface (Newton-projected band samples) with normals and colours, PLY."""
+    path = check_destination(path)
+    if path.suffix.lower() != ".ply":
+        raise ValueError(f"a point cloud is written as .ply, got {path.name}")
+    if int(points) < 1:
+        raise ValueError(f"point count must be positive, got {points}")
+    scene.validate()
+    field = SceneField(scene)
+    grid = make_grid(scene, resolution=resolution, voxel=voxel, bounds=bounds, block=BLOCK)
+    with torch_threads(1):
+        band = build_band(field, grid, _sub(progress, 0.0, 0.5), cancel)
+        if not len(band.voxels):
+            raise SceneError("the scene has no surface inside the bounds")
+        _stage(progress, cancel, 0.5, "projecting samples onto the surface")
+        rng = np.random.default_rng(seed)
+        scale = float(np.max(grid.hi - grid.lo))
+        pts = np.zeros((0, 3))
+        for _ in range(4):                  # a few rounds: some samples do not converge
+            more = quality.project_to_surface(
+                field, quality.band_points(band.voxels, grid, int(points * 1.2), rng), scale,
+                grid.voxel)
+            pts = np.concatenate([pts, more])[:int(points)]
+            if len(pts) >= int(points):
+                break
+            check(cancel)
+        _, colours, grad = field.attributes(pts, precise=False)
+    normals = grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-12)
+    check(cancel)
+    from ..io_utils import atomic_write_bytes
+    atomic_write_bytes(path, ply_point_cloud_bytes(pts, normals, colours))
+    if progress:
+        progress(1.0, "done")
+    return {"path": str(path), "points": int(len(pts)), "voxel": grid.voxel}
+
+
+def write_occupancy(scene: Scene, path, *, resolution=64, voxel=None, bounds=None,
+                    progress=None, cancel=None) -> dict:
+    """A boolean grid (inside = True) at voxel centres, saved with ``np.save``; the grid's box
+    and voxel go to ``PATH.json`` beside it. occ[i, j, k] is the centre lo + (i, j, k + 0.5) voxel.
+    """
+    path = check_destination(path)
+    scene.validate()
+    field = SceneField(scene)
+    grid = make_grid(scene, resolution=resolution, voxel=voxel, bounds=bounds, block=1,
+                     margin_voxels=1.0)
+    n = grid.cells
+    axes = [grid.lo[i] + (np.arange(n[i]) + 0.5) * grid.voxel for i in range(3)]
+    occ = np.empty(tuple(int(v) for v in n), bool)
+    with torch_threads(1):
+        for i in range(int(n[0])):          # one slab at a time: bounded memory, cancellable
+            check(cancel)
+            yz = np.stack(np.meshgrid(axes[1], axes[2], indexing="ij"), -1).reshape(-1, 2)
+            pts = np.concatenate([np.full((len(yz), 1), axes[0][i]), yz], 1)
+            occ[i] = (field.distance(pts) < 0).reshape(int(n[1]), int(n[2]))
+            if progress and i % 8 == 0:
+                progress(i / n[0], f"occupancy slab {i}/{n[0]}")
+    meta = {"shape": [int(v) for v in n], "lo": grid.lo.tolist(), "voxel": grid.voxel,
+            "convention": "occ[i,j,k] = inside at lo + ((i,j,k) + 0.5) * voxel"}
+    write_npy(path, occ)
+    atomic_write_text(str(path) + ".json", json.dumps(meta, indent=2) + "\n")
+    if progress:
+        progress(1.0, "done")
+    return {"path": str(path), **meta, "inside_fraction": float(occ.mean())}

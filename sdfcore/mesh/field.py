@@ -1,0 +1,186 @@
+"""The scene as a distance field for meshing: every number comes from ``sdfcore.evaluate``.
+
+Two speed-ups, neither a second copy of any distance function:
+
+* points are evaluated in cache-sized chunks (float32 by default), and
+* per-box culling: for points inside an axis-aligned box, shapes whose world bounding box is
+  far from it are left out of the fold, and the reduced ``SceneTensors`` is evaluated instead.
+
+Why culling is exact where it matters. Write ``c(x) = clip(x, -T, T)``. Hard min and max are
+monotone, so they commute with ``c``. A union or subtract shape whose distance is > T over the
+whole box changes the accumulator only where it is already beyond +-T, so ``c`` of the result is
+unchanged; an intersect (or legacy reversed subtract) with such a shape makes everything > T,
+which is what restarting from the empty accumulator gives. Hence every value with |d| < T is
+bit-for-bit the full fold's value and every other value keeps its sign and stays beyond T. Smooth
+operations shift values by at most k/4 per union and blend only within k, so the cull distance
+gets ``2 max k + sum(k) / 4`` added. T is chosen by the caller (the band test's radius plus two
+voxels), so the narrow band and marching cubes see exact distances near the surface.
+A primitive's distance is never below the distance to its bounding box for exact primitives;
+for bound primitives it may be smaller, but it is still positive outside the box, so signs hold.
+"""
+from __future__ import annotations
+
+from contextlib import contextmanager
+
+import numpy as np
+
+from ..scene import BLEND_SCALE, Op, Scene, SceneError
+
+CHUNK = 1 << 16        # points per evaluator call: small enough for the CPU caches
+EMPTY_FILL = 1e3       # as evaluate.EMPTY: the value of a fold with nothing left in it
+
+
+@contextmanager
+def torch_threads(n: int | None):
+    """Run torch with n intra-op threads, restoring the caller's setting afterwards.
+
+    The mesher's chunks are small, and on a loaded 2-core machine torch's second thread spends
+    its time waiting for a core: one thread measured 20-60 ns a point, two 300-2600 ns.
+    """
+    import torch
+    old = torch.get_num_threads()
+    if n:
+        torch.set_num_threads(int(n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
+class SceneField:
+    """Distances, colours and gradients of one scene, with per-box shape culling."""
+
+    def __init__(self, scene: Scene, dtype: str = "float32"):
+        import torch
+        from ..evaluate import SceneTensors
+        self.torch = torch
+        self.scene = scene
+        self.shapes = scene.visible_shapes()
+        if not self.shapes:
+            raise SceneError("the scene is empty: it has no visible shapes to mesh")
+        self.dtype = getattr(torch, dtype)
+        self.st = SceneTensors.from_scene(scene, dtype=self.dtype)
+        self.st64 = SceneTensors.from_scene(scene, dtype=torch.float64)
+        boxes = [s.world_bounds() for s in self.shapes]
+        self.lo = np.array([b[0] for b in boxes], float)
+        self.hi = np.array([b[1] for b in boxes], float)
+        self.ops = [Op(int(s.op)) for s in self.shapes]
+        k = np.array([s.blend * BLEND_SCALE for s in self.shapes], float)
+        self.k = k
+        self.slack = 2 * float(k.max(initial=0.0)) + float(k.sum()) / 4
+        self.samples = 0                      # how many point evaluations this field has done
+
+    # --- plain evaluation -------------------------------------------------------------------
+
+    def distance(self, points: np.ndarray, precise: bool = False) -> np.ndarray:
+        """Distances (N,) of the whole scene at world points (N, 3)."""
+        return self._run(self.st64 if precise else self.st, points, precise)
+
+    def _run(self, st, points: np.ndarray, precise: bool = False) -> np.ndarray:
+        from ..evaluate import evaluate_tensors
+        torch = self.torch
+        dtype = torch.float64 if precise else self.dtype
+        pts = torch.as_tensor(np.ascontiguousarray(points), dtype=dtype).reshape(-1, 3)
+        out = np.empty(len(pts), np.float64 if precise else np.float32)
+        self.samples += len(pts)
+        with torch.no_grad():
+            for start in range(0, len(pts), CHUNK):
+                d, _ = evaluate_tensors(st, pts[start:start + CHUNK], with_colour=False)
+                out[start:start + CHUNK] = d.numpy()
+        return out
+
+    def attributes(self, points: np.ndarray, precise: bool = True, colour: bool = True):
+        """(distance (N,), colour (N, 3) in [0, 1] or None, gradient (N, 3)) by autograd."""
+        from ..evaluate import evaluate_tensors
+        torch = self.torch
+        st = self.st64 if precise else self.st
+        dtype = torch.float64 if precise else self.dtype
+        pts_all = torch.as_tensor(np.ascontiguousarray(points), dtype=dtype).reshape(-1, 3)
+        n = len(pts_all)
+        d_out, c_out, g_out = np.empty(n), np.empty((n, 3)), np.empty((n, 3))
+        self.samples += n
+        for start in range(0, n, CHUNK):
+            p = pts_all[start:start + CHUNK].clone().requires_grad_(True)
+            d, c = evaluate_tensors(st, p, with_colour=colour)
+            (g,) = torch.autograd.grad(d.sum(), p)
+            sl = slice(start, start + len(p))
+            d_out[sl], g_out[sl] = d.detach().numpy(), g.numpy()
+            if colour:
+                c_out[sl] = c.detach().numpy()
+        return d_out, (np.clip(c_out, 0.0, 1.0) if colour else None), g_out
+
+    # --- culled evaluation ------------------------------------------------------------------
+
+    def near_shapes(self, box_lo: np.ndarray, box_hi: np.ndarray, reach) -> np.ndarray:
+        """(M, S) bool: shape s may be within `reach` (+ smooth slack) of box m."""
+        gap = np.maximum(0.0, np.maximum(self.lo[None] - box_hi[:, None],
+                                         box_lo[:, None] - self.hi[None]))
+        gap = np.nan_to_num(gap, nan=0.0, posinf=np.inf)
+        dist = np.sqrt((gap * gap).sum(-1))
+        reach = np.broadcast_to(np.asarray(reach, float), (len(box_lo),))
+        return dist <= (reach[:, None] + self.slack + self.k[None])
+
+    def reduced_fold(self, near: np.ndarray) -> list[int]:
+        """Indices of the shapes whose fold equals the full one near the surface (see module doc)."""
+        kept: list[int] = []
+        for i, is_near in enumerate(near):
+            if is_near:
+                kept.append(i)
+            elif self.ops[i] in (Op.INTERSECT, Op.SUBTRACT_REVERSED):
+                kept = []                     # everything here is outside: start again empty
+        return kept
+
+    def subset(self, kept: list[int]):
+        from ..evaluate import SceneTensors
+        st = self.st
+        idx = self.torch.as_tensor(kept, dtype=self.torch.long)
+        return SceneTensors(index=[st.index[i] for i in kept], op=[st.op[i] for i in kept],
+                            position=st.position[idx], rotation=st.rotation[idx],
+                            dims=st.dims[idx], rgb=st.rgb[idx], blend=st.blend[idx])
+
+    def plan(self, box_lo: np.ndarray, box_hi: np.ndarray, reach, cull: bool = True) -> "Plan":
+        """Which shapes each box (M, 3) needs, as groups of boxes sharing one reduced fold."""
+        if not cull or len(self.shapes) == 1:
+            return Plan(np.zeros(len(box_lo), np.int64), [list(range(len(self.shapes)))])
+        near = self.near_shapes(box_lo, box_hi, reach)
+        keys, group_of_box = np.unique(near, axis=0, return_inverse=True)
+        return Plan(group_of_box.reshape(-1), [self.reduced_fold(k) for k in keys])
+
+    def distance_planned(self, points: np.ndarray, owner: np.ndarray, plan: "Plan") -> np.ndarray:
+        """Distances at points (N, 3), point n lying in box owner[n] of the plan's boxes.
+
+        Boxes that keep the same shapes are evaluated together, so the per-call cost of torch
+        is paid once per distinct shape subset, not once per box.
+        """
+        if len(plan.folds) == 1:
+            kept = plan.folds[0]
+            if len(kept) == len(self.shapes):
+                return self._run(self.st, points)
+        out = np.empty(len(points), np.float32)
+        group_of_point = plan.group_of_box[owner]
+        order = np.argsort(group_of_point, kind="stable")
+        bounds = np.searchsorted(group_of_point[order], np.arange(len(plan.folds) + 1))
+        for g, kept in enumerate(plan.folds):
+            sel = order[bounds[g]:bounds[g + 1]]
+            if not len(sel):
+                continue
+            if not kept:
+                out[sel] = EMPTY_FILL
+                continue
+            out[sel] = self._run(self.subset(kept) if len(kept) < len(self.shapes) else self.st,
+                                 points[sel])
+        return out
+
+    def distance_in_boxes(self, points, owner, box_lo, box_hi, reach, cull: bool = True):
+        return self.distance_planned(points, owner, self.plan(box_lo, box_hi, reach, cull))
+
+
+class Plan:
+    """Boxes grouped by the reduced fold that is exact inside them."""
+
+    def __init__(self, group_of_box: np.ndarray, folds: list[list[int]]):
+        self.group_of_box, self.folds = group_of_box, folds
+
+    def mean_shapes(self) -> float:
+        counts = np.array([len(f) for f in self.folds], float)
+        return float(counts[self.group_of_box].mean()) if len(self.group_of_box) else 0.0

@@ -1,0 +1,152 @@
+"""How far a mesh is from the scene's true surface, measured against the analytic SDF.
+
+Accuracy: points sampled on the mesh (area-weighted), each scored by |sdf| there (exact for
+exact distances; a lower bound on the true distance where the scene uses bound distances).
+Completeness: points on the true surface (random points in the narrow band projected onto the
+zero set by Newton steps p -= d grad / |grad|^2, kept where |d| is tiny), each scored by its
+distance to the mesh. Hausdorff is the worse of the two maxima, Chamfer-L1 the mean of the means.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .field import SceneField
+
+
+def topology(vertices: np.ndarray, faces: np.ndarray) -> dict:
+    """Counts, watertightness (every edge in exactly two triangles), consistent winding (those
+    two use it in opposite directions), enclosed volume (positive: normals point outwards), area.
+    """
+    v = np.asarray(vertices, float)
+    f = np.asarray(faces, np.int64)
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    cross = np.cross(b - a, c - a)
+    volume = float((a * cross).sum() / 6.0)
+    directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    n = np.int64(len(v))
+    lo, hi = directed.min(1), directed.max(1)
+    _, counts = np.unique(lo * n + hi, return_counts=True)
+    watertight = bool(len(f)) and bool(np.all(counts == 2))
+    _, dcounts = np.unique(directed[:, 0] * n + directed[:, 1], return_counts=True)
+    return {"vertices": int(len(v)), "triangles": int(len(f)), "watertight": watertight,
+            "winding_consistent": bool(np.all(dcounts == 1)),
+            "volume": volume, "area": float(np.linalg.norm(cross, axis=1).sum() / 2),
+            "outward": volume > 0}
+
+
+def sample_surface(vertices: np.ndarray, faces: np.ndarray, n: int, rng) -> np.ndarray:
+    """n points uniformly by area on the triangles."""
+    a, b, c = (vertices[faces[:, i]] for i in range(3))
+    area = np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    tri = rng.choice(len(faces), size=n, p=area / area.sum())
+    u, v = rng.random(n), rng.random(n)
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    return a[tri] + u[:, None] * (b[tri] - a[tri]) + v[:, None] * (c[tri] - a[tri])
+
+
+def project_to_surface(field: SceneField, points: np.ndarray, scale: float, voxel: float,
+                       steps: int = 6) -> np.ndarray:
+    """Newton-project points onto the zero set; returns those that landed on the boundary.
+
+    Landed: |d| < 1e-6 scale. On the boundary: the field is positive a quarter voxel outwards
+    and negative a quarter voxel inwards, which drops points on faces where two solids touch
+    (d = 0 there with the solid on both sides: no surface, nothing for a mesh to match).
+    """
+    p = np.asarray(points, float).copy()
+    for i in range(steps):
+        d, _, g = field.attributes(p, precise=i >= steps - 2, colour=False)
+        g2 = np.maximum((g * g).sum(1), 1e-12)
+        p -= (d / g2)[:, None] * g
+    d, _, g = field.attributes(p, precise=True, colour=False)
+    n = g / np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-12)
+    ok = np.abs(d) < 1e-6 * scale
+    ok &= field.distance(p + n * voxel / 4, precise=True) > 0
+    ok &= field.distance(p - n * voxel / 4, precise=True) < 0
+    return p[ok]
+
+
+def closest_point_on_triangles(p, a, b, c):
+    """Closest points to p (N, 3) on triangles (a, b, c) (N, 3) each (Ericson, RTCD 5.1.5)."""
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = (ab * ap).sum(-1), (ac * ap).sum(-1)
+    bp = p - b
+    d3, d4 = (ab * bp).sum(-1), (ac * bp).sum(-1)
+    cp = p - c
+    d5, d6 = (ab * cp).sum(-1), (ac * cp).sum(-1)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    denom = va + vb + vc
+    denom = np.where(np.abs(denom) < 1e-300, 1e-300, denom)
+    v, w = vb / denom, vc / denom
+    out = a + ab * v[..., None] + ac * w[..., None]          # inside the face
+
+    def put(mask, value):
+        nonlocal out
+        out = np.where(mask[..., None], value, out)
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # edges, then vertices, so the vertex regions win where they overlap
+        t = np.clip((d4 - d3) / ((d4 - d3) + (d5 - d6)), 0, 1)
+        put((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), b + (c - b) * t[..., None])
+        t = np.clip(d2 / (d2 - d6), 0, 1)
+        put((vb <= 0) & (d2 >= 0) & (d6 <= 0), a + ac * t[..., None])
+        t = np.clip(d1 / (d1 - d3), 0, 1)
+        put((vc <= 0) & (d1 >= 0) & (d3 <= 0), a + ab * t[..., None])
+    put((d6 >= 0) & (d5 <= d6), c)
+    put((d3 >= 0) & (d4 <= d3), b)
+    put((d1 <= 0) & (d2 <= 0), a)
+    return out
+
+
+def distance_to_mesh(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
+                     k: int = 8, chunk: int = 8192) -> np.ndarray:
+    """Distance from each point to the mesh: exact over the k triangles with nearest centroids.
+
+    Never below the true distance; equal to it unless the nearest triangle's centroid is not
+    among the k nearest centroids (only possible next to very uneven triangles).
+    """
+    from scipy.spatial import cKDTree
+    tri = vertices[faces]
+    tree = cKDTree(tri.mean(1))
+    k = min(k, len(faces))
+    out = np.empty(len(points))
+    for s in range(0, len(points), chunk):
+        p = points[s:s + chunk]
+        _, idx = tree.query(p, k=k)
+        idx = idx.reshape(len(p), k)
+        t = tri[idx]
+        q = closest_point_on_triangles(p[:, None, :], t[..., 0, :], t[..., 1, :], t[..., 2, :])
+        out[s:s + chunk] = np.sqrt(((q - p[:, None, :]) ** 2).sum(-1)).min(1)
+    return out
+
+
+def band_points(voxels: np.ndarray, grid, n: int, rng) -> np.ndarray:
+    """n random points in the kept voxels (the band the surface runs through)."""
+    pick = voxels[rng.integers(0, len(voxels), n)]
+    return grid.lo + (pick + rng.random((n, 3))) * grid.voxel
+
+
+def measure(field: SceneField, vertices: np.ndarray, faces: np.ndarray, truth: np.ndarray,
+            voxel: float, n: int = 20_000, seed: int = 0) -> dict:
+    """Two-sided distances between mesh and true surface; `truth` are true-surface points."""
+    rng = np.random.default_rng(seed)
+    if len(faces) == 0:
+        raise ValueError("the mesh has no triangles to measure")
+    on_mesh = sample_surface(vertices, faces, n, rng)
+    accuracy = np.abs(field.distance(on_mesh, precise=True))
+    completeness = distance_to_mesh(truth, vertices, faces)
+    return {
+        "hausdorff": float(max(accuracy.max(), completeness.max())),
+        "hausdorff_voxels": float(max(accuracy.max(), completeness.max()) / voxel),
+        "chamfer_l1": float((accuracy.mean() + completeness.mean()) / 2),
+        "accuracy_mean": float(accuracy.mean()), "accuracy_max": float(accuracy.max()),
+        "completeness_mean": float(completeness.mean()),
+        "completeness_max": float(completeness.max()),
+        "samples": [int(len(on_mesh)), int(len(truth))],
+    }
+
+
+def true_surface(field: SceneField, voxels: np.ndarray, grid, n: int = 20_000, seed: int = 1):
+    rng = np.random.default_rng(seed)
+    scale = float(np.max(grid.hi - grid.lo))
+    return project_to_surface(field, band_points(voxels, grid, n, rng), scale, grid.voxel)
