@@ -240,7 +240,7 @@ PRIMITIVES: tuple[Primitive, ...] = (
                _coord("g", "C x", 1.2), _coord("h", "C y", 1.5), _coord("i", "C z", 0.0),
                _coord("j", "D x", -1.2), _coord("k", "D y", 1.5), _coord("l", "D z", 0.0)),
               "unsigned", lambda d: _span(d, ((0, 1, 2), (3, 4, 5), (6, 7, 8), (9, 10, 11)), 1e-3),
-              note="vertices in order around a planar quad"),
+              note="vertices in order; drawn as triangles (A, B, C) and (A, C, D)"),
     Primitive(29, "Fractal", "sdFractal",
               (S("a", "iterations", 4.0, 1.0, 12.0), S("b", "scale", 2.0, 1.05, 4.0), S("c", "size", 2.0, POS)),
               "bound", lambda d: _sym(d[2], d[2], d[2]),

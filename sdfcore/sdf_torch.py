@@ -274,7 +274,9 @@ def sdEllipsoid(p: Tensor, rx: Tensor, ry: Tensor, rz: Tensor) -> Tensor:
     r = vec3(rx, ry, rz)
     k0 = length(p / r)
     k1 = length(p / (r * r))
-    return k0 * (k0 - 1.0) / torch.clamp(k1, min=1e-20)
+    rmin = torch.minimum(rx, torch.minimum(ry, rz))
+    return torch.where(k1 < 1e-12, -rmin + torch.zeros_like(k1),
+                       torch.maximum(k0 * (k0 - 1.0) / torch.clamp(k1, min=1e-12), -rmin))
 
 
 def sdRhombus(p: Tensor, la: Tensor, lb: Tensor, h: Tensor, ra: Tensor) -> Tensor:
@@ -319,28 +321,22 @@ def _edge2(e: Tensor, pe: Tensor) -> Tensor:
     return dot2(e * _s(clamp(dot(e, pe) / dot2(e), 0.0, 1.0)) - pe)
 
 
-def _polygon_udist(p: Tensor, verts: list[Tensor]) -> Tensor:
-    # GLSL sdTriangle / sdQuad: inside the prism over the face -> distance to the plane,
-    # else the nearest edge
-    n = len(verts)
-    edges = [verts[(i + 1) % n] - verts[i] for i in range(n)]
-    rel = [p - v for v in verts]
-    nor = cross(edges[0], verts[0] - verts[n - 1])
-    inside = sum(sign(dot(cross(e, nor), r)) for e, r in zip(edges, rel))
-    edge = _edge2(edges[0], rel[0])
-    for e, r in zip(edges[1:], rel[1:]):
-        edge = torch.minimum(edge, _edge2(e, r))
-    face = dot(nor, rel[0]) * dot(nor, rel[0]) / dot2(nor)
-    return sqrt0(torch.where(inside < float(n - 1), edge, face))
-
-
 def sdTriangle(p, ax, ay, az, bx, by, bz, cx, cy, cz) -> Tensor:
-    return _polygon_udist(p, [vec3(ax, ay, az), vec3(bx, by, bz), vec3(cx, cy, cz)])
+    a, b, c = vec3(ax, ay, az), vec3(bx, by, bz), vec3(cx, cy, cz)
+    ba, pa = b - a, p - a
+    cb, pb = c - b, p - b
+    ac, pc = a - c, p - c
+    nor = cross(ba, ac)
+    inside = (sign(dot(cross(ba, nor), pa)) + sign(dot(cross(cb, nor), pb))
+              + sign(dot(cross(ac, nor), pc)))
+    edges = torch.minimum(torch.minimum(_edge2(ba, pa), _edge2(cb, pb)), _edge2(ac, pc))
+    face = dot(nor, pa) * dot(nor, pa) / dot2(nor)
+    return sqrt0(torch.where(inside < 2.0, edges, face))
 
 
 def sdQuad(p, ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz) -> Tensor:
-    return _polygon_udist(p, [vec3(ax, ay, az), vec3(bx, by, bz), vec3(cx, cy, cz),
-                              vec3(dx, dy, dz)])
+    return torch.minimum(sdTriangle(p, ax, ay, az, bx, by, bz, cx, cy, cz),
+                         sdTriangle(p, ax, ay, az, cx, cy, cz, dx, dy, dz))
 
 
 def sdFractal(p: Tensor, it: Tensor, sc: Tensor, of: Tensor) -> Tensor:

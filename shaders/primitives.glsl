@@ -208,7 +208,11 @@ float sdEllipsoid(vec3 p, float rx, float ry, float rz) {
     vec3 r = vec3(rx, ry, rz);
     float k0 = length(p / r);
     float k1 = length(p / (r * r));
-    return k0 * (k0 - 1.0) / max(k1, 1e-20);
+    // Inside, no point is deeper than the smallest radius: capping there keeps the bound and
+    // makes it continuous at the centre, where the formula is 0 / 0.
+    float rmin = min(rx, min(ry, rz));
+    if (k1 < 1e-12) return -rmin;
+    return max(k0 * (k0 - 1.0) / k1, -rmin);
 }
 
 // 24: rhombus of diagonals 2 la (x) and 2 lb (y) in the xy plane, half-thickness h along z,
@@ -269,26 +273,13 @@ float sdTriangle(vec3 p, float ax, float ay, float az, float bx, float by, float
     return sqrt(max(inside < 2.0 ? edges : face, 0.0));
 }
 
-// 28: unsigned distance to the planar quad a, b, c, d (vertices in order, slots a..l).
+// 28: unsigned distance to the quad a, b, c, d (vertices in order, slots a..l), as the two
+// triangles (a, b, c) and (a, c, d): the same as IQ's udQuad for a planar convex quad, and still
+// a true distance when the four points are not coplanar.
 float sdQuad(vec3 p, float ax, float ay, float az, float bx, float by, float bz,
              float cx, float cy, float cz, float dx, float dy, float dz) {
-    vec3 a = vec3(ax, ay, az);
-    vec3 b = vec3(bx, by, bz);
-    vec3 c = vec3(cx, cy, cz);
-    vec3 d = vec3(dx, dy, dz);
-    vec3 ba = b - a; vec3 pa = p - a;
-    vec3 cb = c - b; vec3 pb = p - b;
-    vec3 dc = d - c; vec3 pc = p - c;
-    vec3 ad = a - d; vec3 pd = p - d;
-    vec3 nor = cross(ba, ad);
-    float inside = sign(dot(cross(ba, nor), pa)) + sign(dot(cross(cb, nor), pb))
-                 + sign(dot(cross(dc, nor), pc)) + sign(dot(cross(ad, nor), pd));
-    float edges = min(min(min(dot2(ba * clamp(dot(ba, pa) / dot2(ba), 0.0, 1.0) - pa),
-                              dot2(cb * clamp(dot(cb, pb) / dot2(cb), 0.0, 1.0) - pb)),
-                          dot2(dc * clamp(dot(dc, pc) / dot2(dc), 0.0, 1.0) - pc)),
-                      dot2(ad * clamp(dot(ad, pd) / dot2(ad), 0.0, 1.0) - pd));
-    float face = dot(nor, pa) * dot(nor, pa) / dot2(nor);
-    return sqrt(max(inside < 3.0 ? edges : face, 0.0));
+    return min(sdTriangle(p, ax, ay, az, bx, by, bz, cx, cy, cz),
+               sdTriangle(p, ax, ay, az, cx, cy, cz, dx, dy, dz));
 }
 
 // 29: Sierpinski tetrahedron by the tetrahedral KIFS fold: iterations it (floored, clamped to

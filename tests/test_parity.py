@@ -5,7 +5,7 @@ The table is iterated, so a primitive is tested the moment it is listed in sdfco
 """
 from __future__ import annotations
 
-import math
+import itertools
 
 import numpy as np
 import pytest
@@ -91,10 +91,17 @@ def shape_cases(p: prims.Primitive):
     return cases
 
 
+def special_points(dims) -> np.ndarray:
+    """The origin and points on the axes and diagonals: where folds, abs and sqrt meet 0."""
+    unit = np.array(list(itertools.product([-1.0, 0.0, 1.0], repeat=3)))
+    scales = [0.0, 0.5, 1.0, 1.5, 2.0] + [abs(v) for v in dims if v]
+    return np.concatenate([unit * s for s in scales])
+
+
 def world_points(shape: Shape, rng) -> tuple[np.ndarray, float]:
     """Points in a box around the shape (world frame) and the scene extent they span."""
     lo, hi = local_box(shape.primitive, shape.dims)
-    local = sample_box(lo, hi, N_POINTS, rng)
+    local = np.concatenate([sample_box(lo, hi, N_POINTS, rng), special_points(shape.dims)])
     world = local @ shape.rotation_matrix().T + np.asarray(shape.position)
     extent = float(np.max(local.max(0) - local.min(0)))
     return world, extent
@@ -143,9 +150,10 @@ def surface_points(f, lo, hi, rng, n=2000, steps=30):
 
 
 @pytest.mark.parametrize("p", prims.PRIMITIVES, ids=IDS)
-def test_primitive_distance_kind_and_bounds(p):
+@pytest.mark.parametrize("which", ["defaults", "random"])
+def test_primitive_distance_kind_and_bounds(p, which):
     rng = np.random.default_rng(50 + p.index)
-    dims = p.defaults()
+    dims = list(p.defaults() if which == "defaults" else shape_cases(p)[2].dims)
     f = _torch_fn(p, dims)
     lo, hi = local_box(p, dims)
     extent = float(np.max(hi - lo))
@@ -256,7 +264,9 @@ def test_gradients_reach_every_parameter_and_are_finite(p):
     scene = Scene(shapes=[Shape.of(2, slots={"a": 0.5}, position=(4, 4, 4)), shape])
     st = SceneTensors.from_scene(scene, dtype=torch.float64, requires_grad=True)
     lo, hi = local_box(p, shape.dims)
-    pts = torch.tensor(sample_box(lo, hi, 500, np.random.default_rng(p.index)) + shape.position)
+    local = np.concatenate([sample_box(lo, hi, 500, np.random.default_rng(p.index)),
+                            special_points(shape.dims)])
+    pts = torch.tensor(local @ shape.rotation_matrix().T + shape.position)
     d, rgb = evaluate_tensors(st, pts)
     (d.sum() + rgb.sum()).backward()
     for t in st.parameters():
