@@ -412,8 +412,9 @@ float sdOctagonPrism(vec3 p, float r, float h) {
     return min(max(d.x, d.y), 0.0) + length(max(d, 0.0));
 }
 
-// 39: horseshoe in the xy plane: an arc of radius r open downward by the angle an (radians,
-// measured from -y), legs of length le, cross-section half-sizes wx (in plane) and wz. Exact.
+// 39: horseshoe in the xy plane, open toward +y: an arc of radius r about the origin with a
+// gap of half-angle an (radians) around +y, straight legs of length le continuing its ends,
+// cross-section half-sizes wx (in the plane) and wz (along z). Exact.
 float sdHorseshoe(vec3 p, float an, float r, float le, float wx, float wz) {
     vec2 c = vec2(cos(an), sin(an));
     p.x = abs(p.x);

@@ -48,7 +48,12 @@ def test_dataset_shapes_have_generator_ranges():
     assert prims.get(26).slots[0].gen == (3, 12)
     assert [s.gen for s in prims.get(11).slots][1] == (0, 3)
     assert {i for i, p in prims.BY_INDEX.items() if p.gen_center is not None} == {6, 22, 26}
-    assert prims.get(6).gen_center(prims.get(6).defaults()) == (0.0, 1.5, 0.0)
+    # the offset moves the shape's box centre to the origin (Cone, Pyramid: exactly)
+    for i in (6, 26):
+        p = prims.get(i)
+        lo, hi = p.bounds(p.defaults())
+        centre = (np.asarray(lo) + np.asarray(hi)) / 2 + np.asarray(p.gen_center(p.defaults()))
+        assert np.allclose(centre, 0.0), p.name
 
 
 @pytest.mark.parametrize("p", prims.PRIMITIVES, ids=IDS)
@@ -108,9 +113,11 @@ def test_iterations_are_bounded_loops():
 def test_renders_with_defaults_under_default_camera(renderer, p):
     res = renderer.render(Scene(shapes=[Shape.of(p.index)]), 128, 128)
     cover = res.mask.mean()
-    assert cover > 0.002, f"{p.name} covers {cover:.4f} of the image"
+    assert cover > 0.005, f"{p.name} covers {cover:.4f} of the image"
     if p.bounded:
         assert cover < 0.6, f"{p.name} fills {cover:.2f} of the image"
+        border = np.concatenate([res.mask[0], res.mask[-1], res.mask[:, 0], res.mask[:, -1]])
+        assert not border.any(), f"{p.name} is cut by the image border"
         # the hit pixels' shape id is this shape
         assert np.all(res.shape_id[res.mask] == 0)
 
