@@ -203,9 +203,8 @@ def sdBox(p: Tensor, s: Tensor) -> Tensor:
 
 
 def sdRoundBox(p: Tensor, s: Tensor, r: Tensor) -> Tensor:
-    rr = torch.minimum(r, s)
-    q = torch.abs(p) - _s(s) + _s(rr)
-    return length(maxv(q, 0.0)) + torch.clamp(q.max(-1).values, max=0.0) - rr
+    q = torch.abs(p) - _s(s)
+    return length(maxv(q, 0.0)) + torch.clamp(q.max(-1).values, max=0.0) - r
 
 
 def sdRoundedCylinder(p: Tensor, ra: Tensor, rb: Tensor, h: Tensor) -> Tensor:

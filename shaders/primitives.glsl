@@ -132,11 +132,11 @@ float sdBox(vec3 p, float s) {
     return length(max(q, 0.0)) + min(max(q.x, max(q.y, q.z)), 0.0);
 }
 
-// 14: rounded cube of half-size s (rounding included), edge radius r (at most s). Exact.
+// 14: rounded cube as the original drew it: the cube of half-size s grown by the rounding
+// radius r (overall half-size s + r). Exact.
 float sdRoundBox(vec3 p, float s, float r) {
-    float rr = min(r, s);
-    vec3 q = abs(p) - vec3(s) + rr;
-    return length(max(q, 0.0)) + min(max(q.x, max(q.y, q.z)), 0.0) - rr;
+    vec3 q = abs(p) - vec3(s);
+    return length(max(q, 0.0)) + min(max(q.x, max(q.y, q.z)), 0.0) - r;
 }
 
 // 15: IQ's rounded cylinder: outer radius 2 ra, edge rounding rb, flat half-height h (the
