@@ -28,7 +28,7 @@ class FrameStats:
 
 
 class Viewport:
-    MIN_SCALE = 0.2
+    MIN_SCALE = 0.125                   # 1280x720 -> 160x90 at most
 
     def __init__(self, ctx, renderer, target_seconds: float = 1 / 40):
         self.ctx, self.renderer = ctx, renderer
@@ -69,7 +69,7 @@ class Viewport:
         want = self.target_seconds / max(self.pixel_cost * width * height, 1e-9)
         scale = math.sqrt(min(want, 1.0))
         # quantise so small cost jitter does not re-render at a slightly different size
-        return max(self.MIN_SCALE, math.floor(scale * 10) / 10)
+        return max(self.MIN_SCALE, math.floor(scale * 20) / 20)
 
     def update(self, scene: Scene, camera, revision: int, width: int, height: int,
                interacting: bool = False, adaptive: bool = True) -> bool:

@@ -323,3 +323,33 @@ def test_imgui_panels_draw_text(display, tmp_path):
     text = np.abs(panel - background).sum(-1) > 150
     assert background.max() < 80                      # a dark panel ...
     assert text.sum() > 100                           # ... with light text on it
+
+
+def test_scripted_mode_without_display_and_without_torch(tmp_path):
+    """`sdfnet edit --screenshot` works headless (EGL) and never imports torch."""
+    out = tmp_path / "shot.png"
+    code = (f"import sys; sys.path.insert(0, {str(ROOT)!r})\n"
+            "from sdfcore.cli import main\n"
+            f"rc = main(['edit', {str(ROOT / 'examples' / 'bottle.csv')!r}, '--screenshot', "
+            f"{str(out)!r}, '--frames', '2', '--select', '1'])\n"
+            "assert rc == 0, rc\n"
+            "heavy = [m for m in ('torch', 'skimage', 'trimesh') if m in sys.modules]\n"
+            "assert not heavy, heavy\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env["SDFNET_STATE_DIR"] = str(tmp_path / "state")
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    from PIL import Image
+    img = np.asarray(Image.open(out).convert("RGB")).astype(int)
+    assert img.shape == (800, 1280, 3)
+    # the bottle is in the middle of the viewport: green, not sky
+    centre = img[400:480, 560:640]
+    assert (centre[..., 1] > centre[..., 0] + 30).mean() > 0.5
+
+
+def test_edit_without_display_explains(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = subprocess.run([sys.executable, "-m", "sdfcore.cli", "edit"], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "no display" in proc.stderr and "--screenshot" in proc.stderr

@@ -1,0 +1,154 @@
+"""Viewport frame time at 1280x720: 4 vs 64 spread-out shapes, dragging (adaptive) vs still.
+
+    .venv/bin/python bench/viewport.py [--repeats 3] [--size 1280x720]
+
+Uses the editor's own ``Viewport`` (the generated raymarcher drawn into the editor's
+framebuffer, ``ctx.finish()`` per frame) on the EGL context. "drag camera" orbits a little
+every frame and "drag shape" moves shape 0 every frame, both with the adaptive resolution the
+editor uses while interacting; "still" is a full-resolution frame. "64, no culling" draws the
+same 64-shape scene with codegen's per-shape bounding-sphere culling switched off, to show
+what the culling buys. Goals (issue 3): >= 30 fps dragging 4 shapes, a still frame <= 0.5 s,
+64 spread-out shapes <= 3x the cost of 4.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from app import camera as cm  # noqa: E402
+from app.viewport import Viewport  # noqa: E402
+from sdfcore import codegen  # noqa: E402
+from sdfcore import primitives as prims  # noqa: E402
+from sdfcore.render import Renderer, gl_context  # noqa: E402
+from sdfcore.scene import Camera, Scene, Shape  # noqa: E402
+
+
+def spread_scene(n_side: int, spacing: float = 3.0) -> Scene:
+    """n_side^3 shapes on a lattice (64 = 4^3); the 4-shape scene is a 2x2 square spanning
+    the same extent, so both fill the same part of the view."""
+    kinds = [i for i in prims.DATASET_SHAPES] or [2]
+    shapes = []
+    extent = spacing * 3 / 2                 # the 4x4x4 lattice's half-size
+    if n_side == 0:
+        for k, (x, z) in enumerate([(-1, -1), (1, -1), (-1, 1), (1, 1)]):
+            shapes.append(_small(kinds[k % len(kinds)], (x * extent, 0.0, z * extent), k))
+    else:
+        k = 0
+        for i in range(n_side):
+            for j in range(n_side):
+                for m in range(n_side):
+                    pos = tuple(-extent + spacing * v for v in (i, j, m))
+                    shapes.append(_small(kinds[k % len(kinds)], pos, k))
+                    k += 1
+    cam = Camera(position=(14.0, 11.0, -18.0), target=(0.0, 0.0, 0.0))
+    return Scene(shapes=shapes, camera=cam, name="bench.png")
+
+
+def _small(index: int, position, k: int) -> Shape:
+    p = prims.get(index)
+    # about one unit across: scale the primitive's default size down
+    slots = {s.key: max(s.lo, min(s.hi, s.default * 0.45)) for s in p.slots}
+    return Shape.of(index, slots=slots, position=position, hsv=((k * 0.13) % 1.0, 0.6, 0.9))
+
+
+class NoCullRenderer(Renderer):
+    def program_for(self, scene, source_fn=codegen.fragment_source, tag="view"):
+        if source_fn is codegen.fragment_source:
+            return super().program_for(scene, lambda s: codegen.fragment_source(s, cull=False),
+                                       tag="nocull-" + tag)
+        return super().program_for(scene, source_fn, tag)
+
+
+def measure(vp: Viewport, scene: Scene, w: int, h: int, mode: str, frames: int) -> dict:
+    """Best-of-`frames` frame time (the machine is shared: the minimum is the least disturbed)."""
+    cam = scene.camera
+    revision = 1000
+    times, scales = [], []
+    for f in range(frames):
+        if mode == "still":
+            cam = cm.orbit(cam, 0.5, 0)
+            interacting = False
+        elif mode == "drag camera":
+            cam = cm.orbit(cam, 2.0, 0.3)
+            interacting = True
+        else:                                  # drag shape
+            s = scene.shapes[0]
+            x, y, z = s.position
+            scene.shapes[0] = s.copy(position=(x + 0.02, y, z))
+            revision += 1
+            interacting = True
+        t0 = time.perf_counter()
+        vp.update(scene, cam, revision, w, h, interacting=interacting, adaptive=True)
+        times.append(time.perf_counter() - t0)
+        scales.append(vp.stats.scale)
+    return {"best": min(times), "scale": statistics.median(scales)}
+
+
+def warm_up(vp: Viewport, scene: Scene, w: int, h: int) -> float:
+    """Compile at a tiny size, then one full-resolution frame (it teaches the adaptive scale
+    the cost per pixel); returns the compile time."""
+    t0 = time.perf_counter()
+    vp.update(scene, scene.camera, 1, 64, 36)
+    compile_s = time.perf_counter() - t0
+    vp.update(scene, scene.camera, 2, w, h)
+    return compile_s
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--size", default="1280x720")
+    ap.add_argument("--frames", type=int, default=6, help="frames per drag measurement (default 6)")
+    ap.add_argument("--still", type=int, default=2, help="full-resolution frames per still measurement")
+    args = ap.parse_args(argv)
+    w, h = (int(v) for v in args.size.split("x"))
+    ctx = gl_context()
+    rows, compiles = [], {}
+    four, sixty_four = spread_scene(0), spread_scene(4)
+    flat = spread_scene(0)
+    flat.settings.shadows = flat.settings.ambient_occlusion = False
+    plain = Renderer(ctx)
+    nocull = NoCullRenderer(ctx)
+    plan = (("4 shapes", four, plain, ("drag camera", "drag shape", "still")),
+            ("4, no shadow/AO", flat, plain, ("still",)),
+            ("64 shapes", sixty_four, plain, ("drag camera", "drag shape", "still")),
+            ("64, no culling", sixty_four, nocull, ("still",)))
+    for label, scene, renderer, modes in plan:
+        vp = Viewport(ctx, renderer)
+        compiles[label] = warm_up(vp, scene, w, h)
+        for mode in modes:
+            frames = args.frames if mode != "still" else args.still
+            r = measure(vp, scene, w, h, mode, frames)
+            rows.append((label, mode, r["best"], r["scale"]))
+            print(f"  {label}, {mode}: {r['best'] * 1000:.0f} ms", file=sys.stderr, flush=True)
+        vp.release()
+
+    info = ctx.info
+    print(f"machine: {platform.node()} {platform.machine()}, {os.cpu_count()} CPU cores, "
+          f"load {os.getloadavg()[0]:.1f}; GL: {info.get('GL_RENDERER')}")
+    print(f"viewport {w}x{h}; best of {args.frames} frames dragging, {args.still} still; "
+          f"adaptive target {Viewport(ctx, plain).target_seconds * 1000:.0f} ms per frame while dragging")
+    print("shader compile (s): " + ", ".join(f"{k} {v:.2f}" for k, v in compiles.items()) + "\n")
+    print(f"{'scene':16s} {'mode':12s} {'frame ms':>9s} {'fps':>6s} {'res scale':>9s}  pixels")
+    for label, mode, t, scale in rows:
+        print(f"{label:16s} {mode:12s} {t * 1000:9.1f} {1 / t:6.1f} {scale:9.0%}  "
+              f"{round(w * scale)}x{round(h * scale)}")
+    still = {label: t for label, mode, t, _ in rows if mode == "still"}
+    drag4 = next(t for label, mode, t, _ in rows if label == "4 shapes" and mode == "drag shape")
+    print()
+    print(f"dragging a 4-shape scene: {1 / drag4:.0f} fps (goal >= 30)")
+    print(f"still full-resolution frame, 4 shapes: {still['4 shapes']:.3f} s, 64 shapes: "
+          f"{still['64 shapes']:.3f} s (goal <= 0.5 s)")
+    print(f"64 / 4 shapes, still: {still['64 shapes'] / still['4 shapes']:.2f}x (goal <= 3x); "
+          f"without culling {still['64, no culling'] / still['4 shapes']:.2f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
