@@ -13,6 +13,7 @@ A tile's pixels do not depend on its neighbours; ``generate`` still puts image k
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +27,8 @@ MAX_TILES = 256
 FAR_MARGIN = "0.25"                               # world units; far above any hit epsilon
 
 
-def slot_map_source(types: tuple[int, ...], ops: tuple[int, ...], slots: int) -> str:
+def slot_map_source(types: tuple[int, ...], ops: tuple[int, ...], slots: int,
+                    unroll: bool = False) -> str:
     """mapD / mapDC over `slots` uniform-block shapes of the given primitive types and ops."""
     from .. import primitives as prims
     lines = ["struct SlotShape { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; vec4 kind; };",
@@ -51,23 +53,33 @@ def slot_map_source(types: tuple[int, ...], ops: tuple[int, ...], slots: int) ->
     # stands in for that lower bound. The march stays conservative, and at every point where a
     # hit, a normal or a colour is decided (mapD < hit epsilon << FAR_MARGIN) the exact distance
     # is used, so only the step count of rays far from a shape changes: the sky gets cheap.
-    loop = """    float acc = %.1f;
-    for (int i = 0; i < u_count; i++) {
-        int op = int(u_shapes[i].kind.y + 0.5);
-        float k = u_shapes[i].col.w;
-        float bd = length(p - u_shapes[i].bound.xyz) - u_shapes[i].bound.w;
-        if (op == 0 && bd >= acc + k) continue;
-        if (op == 2 && bd >= k - acc) continue;
-        float d = bd;   // an if, not ?:, so the distance function is really skipped
-        if (!((op == 1 && bd > %s) || (op == 0 && k <= 0.0 && bd > %s))) d = slotDistance(i, p);
-        vec2 r = slotOp(op, acc, d, k);
-        acc = r.x;%s
-    }""" % (codegen.EMPTY, codegen.CULL_MARGIN, FAR_MARGIN, "%s")
-    lines.append("float mapD(vec3 p) {\n" + loop % "" + "\n    return acc;\n}\n")
-    colour = ("\n        col = mix(col, u_shapes[i].col.rgb, r.y);"
-              "\n        if (r.y > 0.5) id = float(i);")
-    lines.append("vec4 mapDC(vec3 p, out float id) {\n    vec3 col = vec3(1.0); id = -1.0;\n"
-                 + loop % colour + "\n    return vec4(acc, col);\n}\n")
+    body = """
+        int op = int(u_shapes[@].kind.y + 0.5);
+        float k = u_shapes[@].col.w;
+        float bd = length(p - u_shapes[@].bound.xyz) - u_shapes[@].bound.w;
+        if (!((op == 0 && bd >= acc + k) || (op == 2 && bd >= k - acc))) {
+            float d = bd;   // an if, not ?:, so the distance function is really skipped
+            if (!((op == 1 && bd > CULL) || (op == 0 && k <= 0.0 && bd > FAR)))
+                d = slotDistance(@, p);
+            vec2 r = slotOp(op, acc, d, k);
+            acc = r.x;COLOUR
+        }""".replace("CULL", str(codegen.CULL_MARGIN)).replace("FAR", FAR_MARGIN)
+    colour = ("\n            col = mix(col, u_shapes[@].col.rgb, r.y);"
+              "\n            if (r.y > 0.5) id = float(@);")
+
+    def fold(with_colour: bool) -> str:
+        b = body.replace("COLOUR", colour if with_colour else "")
+        if not unroll:
+            return f"    for (int i = 0; i < u_count; i++) {{{b.replace('@', 'i')}\n    }}"
+        # constant indices let the driver load each slot's data once per pixel block
+        return "\n".join(f"    if ({j} < u_count) {{{b.replace('@', str(j))}\n    }}"
+                         for j in range(slots))
+
+    lines.append("float mapD(vec3 p) {\n    float acc = %.1f;\n" % codegen.EMPTY + fold(False)
+                 + "\n    return acc;\n}\n")
+    lines.append("vec4 mapDC(vec3 p, out float id) {\n    float acc = %.1f;\n" % codegen.EMPTY
+                 + "    vec3 col = vec3(1.0); id = -1.0;\n" + fold(True)
+                 + "\n    return vec4(acc, col);\n}\n")
     return "\n".join(lines)
 
 
@@ -115,12 +127,14 @@ def atlas_grid(width: int, height: int) -> tuple[int, int]:
 class BatchRenderer:
     """Renders lists of scenes into (B, H, W, 3) uint8 arrays through tile atlases."""
 
-    def __init__(self, renderer=None):
+    def __init__(self, renderer=None, scissor: bool = True):
         from ..render import default_renderer
+        self.scissor = scissor          # False shades whole tiles (same pixels, slower)
         self.renderer = renderer or default_renderer()
         self.ctx = self.renderer.ctx
         self._programs: dict[SlotProgramKey, object] = {}
         self._atlas: dict[tuple, tuple] = {}
+        self._skies: dict[tuple, np.ndarray] = {}
         self.compiles = 0
         align = self.ctx.info.get("GL_UNIFORM_BUFFER_OFFSET_ALIGNMENT", 256)
         self._align = max(16, int(align))
@@ -138,8 +152,8 @@ class BatchRenderer:
             self.compiles += 1
         return prog
 
-    def _framebuffer(self, width, height, masks):
-        key = (width, height, masks)
+    def _framebuffer(self, width, height, masks, tag="atlas"):
+        key = (width, height, masks, tag)
         if key not in self._atlas:
             colour = self.ctx.texture((width, height), 4)
             attachments = [colour]
@@ -180,23 +194,56 @@ class BatchRenderer:
             start = end
         return out, ids
 
+    def _sky(self, prog, vao, scene: Scene, width: int, height: int) -> np.ndarray:
+        """The background a missed ray shows, (H, W, 3) top row first: it depends only on the
+        pixel and the sky colours, so it is drawn once (by this program, zero shapes)."""
+        st = scene.settings
+        key = (width, height, tuple(st.sky_bottom), tuple(st.sky_top))
+        sky = self._skies.get(key)
+        if sky is None:
+            fbo = self._framebuffer(width, height, False, tag="sky")[0]
+            fbo.use()
+            fbo.scissor = None
+            self.renderer.set_uniforms(prog, scene, width, height)
+            prog["u_count"].value = 0
+            ubo = self.ctx.buffer(reserve=FLOATS_PER_SLOT * 4 * 64)
+            try:
+                ubo.bind_to_uniform_block(0)
+                fbo.viewport = (0, 0, width, height)
+                vao.render(vertices=3)
+                rgba = np.frombuffer(fbo.read(components=4), np.uint8).reshape(height, width, 4)
+            finally:
+                ubo.release()
+            sky = self._skies[key] = np.ascontiguousarray(rgba[::-1, :, :3])
+        return sky
+
     def _pass(self, scenes, tiles, width, height, cols, key, prog, vao, stride, out, ids):
-        used_rows = tiles[-1] // cols + 1
+        # Only the screen rectangle that can show a surface is shaded (a scissor per tile); the
+        # rest of the tile is sky, copied from the program's own sky. The shaded pixels are the
+        # ones a full draw computes, so the picture is the same, for a fraction of the cost.
         rows = atlas_grid(width, height)[1]
+        rects = [screen_rect(sc, width, height) if self.scissor else (0, 0, width, height)
+                 for sc in scenes]
+        skies = [self._sky(prog, vao, sc, width, height) for sc in scenes]
         fbo, colour, data = self._framebuffer(cols * width, rows * height, ids is not None)
         fbo.use()
-        fbo.clear(0.0, 0.0, 0.0, 0.0)
         blob = np.zeros((len(scenes), stride // 4), np.float32)
         for j, sc in enumerate(scenes):
             blob[j, :key.slots * FLOATS_PER_SLOT] = pack_slots(sc, key).ravel()
         ubo = self.ctx.buffer(blob.tobytes())
         try:
-            for j, (sc, t) in enumerate(zip(scenes, tiles)):
+            for j, (sc, t, rect) in enumerate(zip(scenes, tiles, rects)):
+                if rect is None:
+                    continue
+                x, y = (t % cols) * width, (t // cols) * height
                 self.renderer.set_uniforms(prog, sc, width, height)
                 prog["u_count"].value = len(sc.visible_shapes())
                 ubo.bind_to_uniform_block(0, offset=j * stride, size=stride)
-                fbo.viewport = ((t % cols) * width, (t // cols) * height, width, height)
+                fbo.viewport = (x, y, width, height)
+                fbo.scissor = (x + rect[0], y + rect[1], rect[2], rect[3])
                 vao.render(vertices=3)
+            fbo.scissor = None
+            used_rows = tiles[-1] // cols + 1
             shape = (used_rows * height, cols * width, 4)
             region = (0, 0, cols * width, used_rows * height)
             rgba = np.frombuffer(fbo.read(viewport=region, components=4), np.uint8).reshape(shape)
@@ -206,12 +253,61 @@ class BatchRenderer:
                                            dtype="f4"), np.float32).reshape(shape)
         finally:
             ubo.release()
-        for j, t in enumerate(tiles):
-            x, y = (t % cols) * width, (t // cols) * height
-            out[j] = rgba[y:y + height, x:x + width, :3][::-1]
+        for j, (t, rect) in enumerate(zip(tiles, rects)):
+            out[j] = skies[j]
             if ids is not None:
-                tile = d[y:y + height, x:x + width][::-1]
-                ids[j] = np.where(tile[..., 2] > 0.5, tile[..., 1] + 1.5, 0).astype(np.uint8)
+                ids[j] = 0
+            if rect is None:
+                continue
+            rx, ry, rw, rh = rect
+            x, y = (t % cols) * width + rx, (t // cols) * height + ry
+            top = height - ry - rh                  # the rectangle's first row, top-down
+            out[j, top:top + rh, rx:rx + rw] = rgba[y:y + rh, x:x + rw, :3][::-1]
+            if ids is not None:
+                tile = d[y:y + rh, x:x + rw][::-1]
+                ids[j, top:top + rh, rx:rx + rw] = np.where(
+                    tile[..., 2] > 0.5, tile[..., 1] + 1.5, 0).astype(np.uint8)
+
+
+def screen_rect(scene: Scene, width: int, height: int, pad: int = 2):
+    """Pixel rectangle (x, y, w, h), GL's bottom-left origin, outside which no ray can hit.
+
+    Every surface lies inside the union shapes' boxes (intersect and subtract only remove; a
+    smooth union bulges by less than its blend width, added to the box). Each shape's local
+    bounding box, rotated and moved as the shape is, projects to a convex polygon holding the
+    shape's image. None when nothing is on screen; the whole tile when a box reaches behind
+    the camera or a shape is unbounded.
+    """
+    from ..scene import BLEND_SCALE
+    cam = scene.camera
+    f, r, u = cam.basis()
+    tan = math.tan(math.radians(cam.fov_y) / 2)
+    aspect = width / height
+    unit = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
+    pts = []
+    for s in scene.visible_shapes():
+        if s.op != Op.UNION:
+            continue
+        lo, hi = (np.asarray(v, float) for v in s.primitive.bounds(s.dims))
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            return (0, 0, width, height)
+        grow = s.blend * BLEND_SCALE + 1e-3
+        local = (lo - grow) + unit * (hi - lo + 2 * grow)
+        rel = local @ s.rotation_matrix().T + np.asarray(s.position) - np.asarray(cam.position)
+        z = rel @ f
+        if z.min() <= 1e-3:
+            return (0, 0, width, height)
+        pts.append(np.stack([(rel @ r) / (z * tan * aspect), (rel @ u) / (z * tan)], 1))
+    if not pts:
+        return None
+    p = np.concatenate(pts)
+    x0 = max(0, math.floor((p[:, 0].min() + 1) / 2 * width) - pad)
+    x1 = min(width, math.ceil((p[:, 0].max() + 1) / 2 * width) + pad)
+    y0 = max(0, math.floor((p[:, 1].min() + 1) / 2 * height) - pad)
+    y1 = min(height, math.ceil((p[:, 1].max() + 1) / 2 * height) + pad)
+    if x1 <= x0 or y1 <= y0:
+        return None
+    return (x0, y0, x1 - x0, y1 - y0)
 
 
 def _key_tuple(key: SlotProgramKey):

@@ -303,8 +303,8 @@ def finalize(out_dir) -> dict:
     if manifest is None:
         raise DatasetError(f"{out} has no {MANIFEST}")
     options = DatasetOptions.from_dict(manifest["options"])
-    missing = [k for k in range(options.size)
-               if k not in done_images(out, range(options.size), options.masks)]
+    done = done_images(out, range(options.size), options.masks)
+    missing = [k for k in range(options.size) if k not in done]
     if missing:
         raise DatasetError(f"{out} lacks {len(missing)} image(s) (first: {image_name(missing[0])}); "
                            "run the missing shards, or the same command again, to finish it")

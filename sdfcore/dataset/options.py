@@ -150,7 +150,7 @@ def preset_options(name: str, **overrides) -> DatasetOptions:
         # paper 1: base cylinder, frustum, top cylinder stacked upright, seen from farther away
         base = dict(preset="bottles", size=400, max_shapes=3, randomize_count=False,
                     vary_orientation=False, vary_position=False, shapes=(0, 1),
-                    operations=(0,), camera_distance=2.0 * DEFAULT_CAMERA_DISTANCE)
+                    operations=(0,), camera_distance=1.4 * DEFAULT_CAMERA_DISTANCE)
     elif name == "factors":
         base = dict(preset="factors", max_shapes=1, randomize_count=False, operations=(0,))
         from .factors import FactorGrid

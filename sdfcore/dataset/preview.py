@@ -39,3 +39,22 @@ def dataset_grid(root, count: int = 64, cols: int | None = None) -> np.ndarray:
     if not ims:
         raise FileNotFoundError(f"{root}/images holds no shape_<k>.png")
     return grid(np.stack(ims), cols)
+
+
+def preview_images(options, count: int = 16, start: int = 0, renderer=None) -> np.ndarray:
+    """Images start..start+count-1 of the dataset `options` describes, rendered now, exactly as
+    `generate` would write them (same program, same tiles); nothing touches the disk. For the
+    editor's live preview: call it again after each option change (options.resolved() first
+    when the seed is None, and keep that seed)."""
+    from .batch_render import atlas_grid, default_batch_renderer
+    from .generator import program_key
+    from .sampling import sample_scene
+    options.validate()
+    if options.seed is None:
+        raise ValueError("dataset option 'seed' is None: call options.resolved() first")
+    ks = list(range(start, min(options.size, start + count)))
+    w, h = options.resolution
+    cols, rows = atlas_grid(w, h)
+    br = renderer or default_batch_renderer()
+    scenes = [sample_scene(options, k) for k in ks]
+    return br.render(scenes, w, h, program_key(options), tiles=[k % (cols * rows) for k in ks])[0]
