@@ -96,11 +96,14 @@ def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=Fa
                 report["decimation"]["before"] = before
         _stage(progress, cancel, 0.8, "colours and normals")
         t = time.perf_counter()
-        _, colours, grad = field.attributes(vertices, precise=False)
+        _, colours, grad = field.attributes_near(vertices, 2 * grid.voxel,
+                                                 grid.block * grid.voxel, grid.lo)
         normals = grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-12)
         mesh = to_trimesh(vertices, faces, normals, colours)
         times["attributes"] = time.perf_counter() - t
+        t = time.perf_counter()
         report.update(quality.topology(vertices, faces))
+        times["topology"] = time.perf_counter() - t
         if measure:
             _stage(progress, cancel, 0.85, "measuring against the SDF")
             t = time.perf_counter()

@@ -22,6 +22,7 @@ from ..jobs import check
 from .field import SceneField
 from .grid import Grid
 
+FINEST = 2             # bench/mesh.py: testing single voxels costs more samples than it saves
 SLACK = 1.02           # 2 % more than the half-diagonal, for smooth blends' Lipschitz excess
 _CHILDREN = np.array([(i, j, k) for i in (0, 1) for j in (0, 1) for k in (0, 1)])
 
@@ -42,8 +43,10 @@ def _keep(d: np.ndarray, size: float, h: float) -> np.ndarray:
 
 
 def build_band(field: SceneField, grid: Grid, progress=None, cancel=None, cull: bool = True,
-               progress_span=(0.0, 1.0)) -> Band:
+               progress_span=(0.0, 1.0), finest: int = FINEST) -> Band:
+    """The band of `grid`; `finest` is the smallest cell (in voxels) tested by its centre."""
     h, b = grid.voxel, grid.block
+    finest = min(finest, b // 2)
     if b & (b - 1):
         raise ValueError(f"block size must be a power of two, got {b}")
     a, span = progress_span[0], progress_span[1] - progress_span[0]
@@ -98,11 +101,16 @@ def build_band(field: SceneField, grid: Grid, progress=None, cancel=None, cull: 
         painted = level
         owner, local = owner[keep], local[keep]
         report(0.1 + 0.5 * (1 - s / b), f"band: {len(owner)} cells of {s} voxels")
-        if s == 1:
+        if s <= finest:
             break
         s //= 2
         owner = np.repeat(owner, 8)
         local = (local[:, None, :] + _CHILDREN[None] * s).reshape(-1, 3)
+    if s > 1:                           # every voxel of a kept cell counts as kept
+        painted = painted.repeat(s, 1).repeat(s, 2).repeat(s, 3)
+        sub = np.stack(np.meshgrid(*[np.arange(s)] * 3, indexing="ij"), -1).reshape(-1, 3)
+        owner = np.repeat(owner, len(sub))
+        local = (local[:, None, :] + sub[None]).reshape(-1, 3)
     # a sample takes its voxel's value (the last layer its neighbour's, by edge padding)
     values = np.pad(painted, ((0, 0), (0, 1), (0, 1), (0, 1)), mode="edge")
 

@@ -20,6 +20,7 @@ for bound primitives it may be smaller, but it is still positive outside the box
 """
 from __future__ import annotations
 
+import os
 from contextlib import contextmanager
 
 import numpy as np
@@ -50,7 +51,7 @@ def torch_threads(n: int | None):
 class SceneField:
     """Distances, colours and gradients of one scene, with per-box shape culling."""
 
-    def __init__(self, scene: Scene, dtype: str = "float32"):
+    def __init__(self, scene: Scene, dtype: str = "float32", workers: int | None = None):
         import torch
         from ..evaluate import SceneTensors
         self.torch = torch
@@ -69,6 +70,8 @@ class SceneField:
         self.k = k
         self.slack = 2 * float(k.max(initial=0.0)) + float(k.sum()) / 4
         self.samples = 0                      # how many point evaluations this field has done
+        self.workers = int(workers) if workers else min(2, os.cpu_count() or 1)
+        self._executor = None
 
     # --- plain evaluation -------------------------------------------------------------------
 
@@ -83,17 +86,70 @@ class SceneField:
         pts = torch.as_tensor(np.ascontiguousarray(points), dtype=dtype).reshape(-1, 3)
         out = np.empty(len(pts), np.float64 if precise else np.float32)
         self.samples += len(pts)
-        with torch.no_grad():
-            for start in range(0, len(pts), CHUNK):
+
+        def one(start):
+            with torch.no_grad():
                 d, _ = evaluate_tensors(st, pts[start:start + CHUNK], with_colour=False)
-                out[start:start + CHUNK] = d.numpy()
+            out[start:start + CHUNK] = d.numpy()
+
+        starts = range(0, len(pts), CHUNK)
+        if self.workers > 1 and len(starts) > 1:
+            # torch drops the GIL inside each op, so chunks run on separate cores without the
+            # intra-op thread pool (whose spinning stalls on a loaded machine, see torch_threads)
+            list(self._pool().map(one, starts))
+        else:
+            for start in starts:
+                one(start)
         return out
 
-    def attributes(self, points: np.ndarray, precise: bool = True, colour: bool = True):
+    def _pool(self):
+        if self._executor is None:
+            from concurrent.futures import ThreadPoolExecutor
+            self._executor = ThreadPoolExecutor(self.workers, thread_name_prefix="sdf-eval")
+        return self._executor
+
+    def close(self) -> None:
+        if self._executor is not None:
+            self._executor.shutdown()
+            self._executor = None
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    def attributes_near(self, points: np.ndarray, reach: float, block: float, origin):
+        """`attributes` (float32) for points near the surface, culled per `block`-sized box.
+
+        Exact for hard folds (see the module doc: a culled shape never wins at a point whose
+        distance is below the reach, so neither its distance nor its colour matters there).
+        """
+        if len(self.shapes) == 1:
+            return self.attributes(points, precise=False)
+        cell = np.clip(np.floor((points - origin) / block).astype(np.int64), 0, (1 << 20) - 1)
+        keys, owner = np.unique((cell[:, 0] << 40) | (cell[:, 1] << 20) | cell[:, 2],
+                                return_inverse=True)
+        boxes = np.stack([keys >> 40, (keys >> 20) & 0xFFFFF, keys & 0xFFFFF], 1)
+        lo = origin + boxes * block
+        plan = self.plan(lo, lo + block, reach)
+        d, c, g = np.empty(len(points)), np.empty((len(points), 3)), np.empty((len(points), 3))
+        group = plan.group_of_box[owner.reshape(-1)]
+        for gi, kept in enumerate(plan.folds):
+            sel = np.flatnonzero(group == gi)
+            if not len(sel):
+                continue
+            if not kept:            # cannot happen next to a surface; evaluate in full anyway
+                kept = list(range(len(self.shapes)))
+            st = self.subset(kept) if len(kept) < len(self.shapes) else self.st
+            d[sel], c[sel], g[sel] = self.attributes(points[sel], precise=False, st=st)
+        return d, c, g
+
+    def attributes(self, points: np.ndarray, precise: bool = True, colour: bool = True, st=None):
         """(distance (N,), colour (N, 3) in [0, 1] or None, gradient (N, 3)) by autograd."""
         from ..evaluate import evaluate_tensors
         torch = self.torch
-        st = self.st64 if precise else self.st
+        st = st if st is not None else (self.st64 if precise else self.st)
         dtype = torch.float64 if precise else self.dtype
         pts_all = torch.as_tensor(np.ascontiguousarray(points), dtype=dtype).reshape(-1, 3)
         n = len(pts_all)

@@ -22,14 +22,19 @@ def topology(vertices: np.ndarray, faces: np.ndarray) -> dict:
     a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
     cross = np.cross(b - a, c - a)
     volume = float((a * cross).sum() / 6.0)
-    directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
     n = np.int64(len(v))
-    lo, hi = directed.min(1), directed.max(1)
-    _, counts = np.unique(lo * n + hi, return_counts=True)
-    watertight = bool(len(f)) and bool(np.all(counts == 2))
-    _, dcounts = np.unique(directed[:, 0] * n + directed[:, 1], return_counts=True)
+    src = np.concatenate([f[:, 0], f[:, 1], f[:, 2]])
+    dst = np.concatenate([f[:, 1], f[:, 2], f[:, 0]])
+    forward = np.sort(src * n + dst)
+    consistent = bool(np.all(forward[1:] != forward[:-1]))     # no directed edge used twice
+    if consistent:      # then closed <=> every directed edge has its reverse
+        watertight = bool(len(f)) and bool(np.array_equal(forward, np.sort(dst * n + src)))
+    else:
+        _, counts = np.unique(np.minimum(src, dst) * n + np.maximum(src, dst),
+                              return_counts=True)
+        watertight = bool(len(f)) and bool(np.all(counts == 2))
     return {"vertices": int(len(v)), "triangles": int(len(f)), "watertight": watertight,
-            "winding_consistent": bool(np.all(dcounts == 1)),
+            "winding_consistent": consistent,
             "volume": volume, "area": float(np.linalg.norm(cross, axis=1).sum() / 2),
             "outward": volume > 0}
 
@@ -107,8 +112,10 @@ def distance_to_mesh(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray
     """
     from scipy.spatial import cKDTree
     tri = vertices[faces]
+    # zero-area triangles add no surface and would divide by zero below
+    tri = tri[np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1) > 0]
     tree = cKDTree(tri.mean(1))
-    k = min(k, len(faces))
+    k = min(k, len(tri))
     out = np.empty(len(points))
     for s in range(0, len(points), chunk):
         p = points[s:s + chunk]

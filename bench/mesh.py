@@ -1,0 +1,258 @@
+"""Mesh export benchmark: narrow band vs a dense grid, same evaluator, same run, same machine.
+
+    .venv/bin/python bench/mesh.py [--quick] [--chart docs/mesh_bench.png]
+
+For each scene and resolution: our mesher (band + marching cubes + colours and normals), and the
+dense baseline (every grid sample through the same torch evaluator, one scikit-image
+marching_cubes on the whole volume). Both meshes are scored against the same true-surface
+samples: Hausdorff and Chamfer-L1 against the analytic SDF. Peak memory is the process's peak
+resident size above its size before the case, sampled every 2 ms (torch's buffers included).
+The anchor: fogleman/sdf takes 2.8-5.3 s for 2^24 samples (~256^3) of its README scene on a
+2-core CPU, as an unwelded soup.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from sdfcore.scene import Op, Scene, Shape  # noqa: E402
+
+FOGLEMAN_256 = (2.8, 5.3)
+
+
+def scenes() -> dict[str, Scene]:
+    sphere = Scene([Shape.of(2, slots={"a": 1.0})], name="sphere")
+    bottle = Scene([
+        Shape.of(0, slots={"a": 1.5, "b": 1.6}, position=(0, -1.4, 0), rgb=(0.2, 0.55, 0.3)),
+        Shape.of(1, slots={"a": 0.8, "b": 1.5, "c": 0.55}, position=(0, 1.0, 0),
+                 rgb=(0.25, 0.65, 0.4)),
+        Shape.of(0, slots={"a": 0.55, "b": 0.7}, position=(0, 2.5, 0), rgb=(0.85, 0.7, 0.3)),
+    ], name="bottle")
+    cyl = {"a": 0.5, "b": 1.5}
+    readme = Scene([            # fogleman/sdf README: sphere(1) & box(1.5) - 3 cylinders(0.5)
+        Shape.of(2, slots={"a": 1.0}, rgb=(0.9, 0.3, 0.2)),
+        Shape.of(13, slots={"a": 0.75}, op=Op.INTERSECT, rgb=(0.2, 0.4, 0.9)),
+        Shape.of(0, slots=cyl, op=Op.SUBTRACT, rgb=(0.2, 0.8, 0.3)),
+        Shape.of(0, slots=cyl, rotation=(90, 0, 0), op=Op.SUBTRACT, rgb=(0.2, 0.8, 0.3)),
+        Shape.of(0, slots=cyl, rotation=(0, 0, 90), op=Op.SUBTRACT, rgb=(0.2, 0.8, 0.3)),
+    ], name="readme")
+    rng = np.random.default_rng(7)
+    blobs = Scene([Shape.of(2, slots={"a": float(rng.uniform(0.25, 0.5))},
+                            position=tuple(float(v) for v in rng.uniform(-1.5, 1.5, 3)),
+                            blend=0.25, rgb=tuple(float(v) for v in rng.random(3)))
+                   for _ in range(32)], name="blend32")
+    return {"sphere": sphere, "bottle": bottle, "readme": readme, "blend32": blobs}
+
+
+class PeakRSS:
+    """Peak resident memory above the starting size, sampled by a thread."""
+
+    def __enter__(self):
+        self.page = os.sysconf("SC_PAGE_SIZE")
+        self.base = self.peak = self._rss()
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._watch, daemon=True)
+        self.thread.start()
+        return self
+
+    def _rss(self) -> int:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * self.page
+
+    def _watch(self):
+        while not self.stop.is_set():
+            self.peak = max(self.peak, self._rss())
+            time.sleep(0.002)
+
+    def __exit__(self, *exc):
+        self.stop.set()
+        self.thread.join()
+        self.peak = max(self.peak, self._rss())
+        self.mb = (self.peak - self.base) / 2 ** 20
+
+
+def ours(scene, resolution, **options):
+    from sdfcore.mesh.api import build
+    with PeakRSS() as mem:
+        t = time.perf_counter()
+        mesh, report = build(scene, resolution=resolution, measure=False, **options)
+        seconds = time.perf_counter() - t
+    return np.asarray(mesh.vertices), np.asarray(mesh.faces), seconds, mem.mb, report
+
+
+def dense(scene, resolution):
+    """Every sample of the same grid through the same evaluator, then one marching_cubes."""
+    from skimage.measure import marching_cubes
+    from sdfcore.mesh.field import SceneField, torch_threads
+    from sdfcore.mesh.grid import make_grid
+    from sdfcore.mesh.extract import weld
+    with PeakRSS() as mem:
+        t = time.perf_counter()
+        field = SceneField(scene)
+        grid = make_grid(scene, resolution=resolution, block=16)
+        n = grid.cells + 1
+        volume = np.empty(tuple(int(v) for v in n), np.float32)
+        yz = np.stack(np.meshgrid(grid.lo[1] + np.arange(n[1]) * grid.voxel,
+                                  grid.lo[2] + np.arange(n[2]) * grid.voxel, indexing="ij"),
+                      -1).reshape(-1, 2)
+        with torch_threads(1):
+            for i in range(int(n[0])):
+                pts = np.concatenate([np.full((len(yz), 1), grid.lo[0] + i * grid.voxel), yz], 1)
+                volume[i] = field.distance(pts).reshape(int(n[1]), int(n[2]))
+        v, f, _, _ = marching_cubes(volume, 0.0, gradient_direction="descent")
+        seconds = time.perf_counter() - t
+    del volume
+    return grid.lo + v.astype(float) * grid.voxel, f.astype(np.int64), seconds, mem.mb, grid
+
+
+def score(scene, resolution, meshes):
+    """Hausdorff / Chamfer of each (vertices, faces) against one set of true-surface samples."""
+    from sdfcore.mesh import quality
+    from sdfcore.mesh.band import build_band
+    from sdfcore.mesh.field import SceneField, torch_threads
+    from sdfcore.mesh.grid import make_grid
+    field = SceneField(scene)
+    grid = make_grid(scene, resolution=resolution, block=16)
+    with torch_threads(1):
+        truth = quality.true_surface(field, build_band(field, grid).voxels, grid, 20_000)
+        return [quality.measure(field, v, f, truth, grid.voxel, 20_000) for v, f in meshes], grid
+
+
+def machine() -> str:
+    model = platform.processor() or "cpu"
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    load = os.getloadavg()
+    return (f"{model}, {os.cpu_count()} cores, load average {load[0]:.1f} at start, "
+            f"Python {platform.python_version()}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="64 and 128 only")
+    ap.add_argument("--chart", default=str(Path(__file__).resolve().parents[1] / "docs" /
+                                           "mesh_bench.png"))
+    args = ap.parse_args(argv)
+    plan = {"sphere": [64, 128, 256, 512], "bottle": [64, 128, 256],
+            "readme": [64, 128, 256, 512], "blend32": [64, 128, 256]}
+    dense_max = {"sphere": 512, "bottle": 256, "readme": 256, "blend32": 256}
+    if args.quick:
+        plan = {k: [64, 128] for k in plan}
+    print(f"machine: {machine()}")
+    all_scenes = scenes()
+    ours(all_scenes["sphere"], 32)           # warm up imports and torch kernels
+    rows = []
+    header = (f"{'scene':8s} {'res':>4s} {'method':7s} {'time s':>7s} {'peak MB':>8s} "
+              f"{'samples':>10s} {'tris':>8s} {'weld':>5s} {'H vox':>6s} {'Hausdorff':>9s} "
+              f"{'Chamfer':>9s} {'speedup':>7s}")
+    print(header)
+    print("-" * len(header))
+    for name, resolutions in plan.items():
+        scene = all_scenes[name]
+        for res in resolutions:
+            v, f, t_ours, mb_ours, rep = ours(scene, res)
+            meshes = [(v, f)]
+            base = None
+            if res <= dense_max[name]:
+                dv, df, t_dense, mb_dense, _ = dense(scene, res)
+                meshes.append((dv, df))
+                base = (t_dense, mb_dense, len(df))
+            scores, grid = score(scene, res, meshes)
+            entries = [("band", t_ours, mb_ours, rep["samples_evaluated"], len(f),
+                        rep["watertight"], scores[0])]
+            if base:
+                entries.append(("dense", base[0], base[1], grid.dense_samples(), base[2],
+                                None, scores[1]))
+            for method, t, mb, samples, tris, welded, s in entries:
+                speed = f"{base[0] / t:6.1f}x" if base and method == "band" else ""
+                print(f"{name:8s} {res:4d} {method:7s} {t:7.3f} {mb:8.0f} {samples:10d} "
+                      f"{tris:8d} {'yes' if welded else ('-' if welded is None else 'NO'):>5s} "
+                      f"{s['hausdorff_voxels']:6.2f} {s['hausdorff']:9.2e} "
+                      f"{s['chamfer_l1']:9.2e} {speed:>7s}", flush=True)
+                rows.append(dict(scene=name, res=res, method=method, time=t, mb=mb, tris=tris,
+                                 hausdorff=s["hausdorff"], chamfer=s["chamfer_l1"],
+                                 hvox=s["hausdorff_voxels"]))
+    print()
+    for r in rows:
+        if r["scene"] == "readme" and r["res"] == 256 and r["method"] == "band":
+            print(f"fogleman/sdf README scene at ~256^3 (2^24 samples): 2.8-5.3 s on a 2-core CPU; "
+                  f"ours {r['time']:.3f} s welded = {FOGLEMAN_256[0] / r['time']:.1f}-"
+                  f"{FOGLEMAN_256[1] / r['time']:.1f}x faster, Hausdorff {r['hvox']:.2f} voxels")
+    variants(all_scenes)
+    chart(rows, args.chart)
+    return 0
+
+
+def variants(all_scenes):
+    """Block size, thread count, culling and sharp mode on one case each."""
+    print("\nvariants (bottle and readme at 256):")
+    print(f"{'case':34s} {'time s':>7s} {'tris':>8s} {'shapes/sample':>13s}")
+    for label, scene, opts in [
+            ("bottle block 8", "bottle", dict(block=8)),
+            ("bottle block 16 (default)", "bottle", dict(block=16)),
+            ("bottle block 32", "bottle", dict(block=32)),
+            ("bottle 2 torch threads", "bottle", dict(threads=2)),
+            ("readme no culling", "readme", dict(cull=False)),
+            ("readme culling (default)", "readme", dict()),
+            ("blend32 no culling", "blend32", dict(cull=False)),
+            ("blend32 culling (default)", "blend32", dict())]:
+        v, f, t, mb, rep = ours(all_scenes[scene], 256, **opts)
+        print(f"{label:34s} {t:7.3f} {len(f):8d} {rep['shapes_per_sample']:13.2f}", flush=True)
+    print("\nsharp features, readme scene (edge-heavy), marching cubes vs dual contouring:")
+    for res in (64, 128):
+        for sharp in (False, True):
+            v, f, t, mb, rep = ours(all_scenes["readme"], res, sharp=sharp)
+            s, _ = score(all_scenes["readme"], res, [(v, f)])
+            print(f"  {res:4d} {'dual contouring' if sharp else 'marching cubes':16s} {t:7.3f} s "
+                  f"{len(f):8d} tris  Hausdorff {s[0]['hausdorff_voxels']:.2f} vox  Chamfer "
+                  f"{s[0]['chamfer_l1']:.2e}  watertight {rep['watertight']}", flush=True)
+
+
+def chart(rows, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    colours = {"sphere": "tab:blue", "bottle": "tab:green", "readme": "tab:red",
+               "blend32": "tab:purple"}
+    for ax, key, label in ((axes[0], "chamfer", "Chamfer-L1 (world units)"),
+                           (axes[1], "hausdorff", "Hausdorff (world units)")):
+        for scene, colour in colours.items():
+            for method, style in (("band", "-o"), ("dense", "--s")):
+                pts = sorted((r["time"], r[key]) for r in rows
+                             if r["scene"] == scene and r["method"] == method)
+                if pts:
+                    ax.plot(*zip(*pts), style, color=colour, ms=4,
+                            label=f"{scene} {'narrow band' if method == 'band' else 'dense grid'}")
+        ax.axvspan(*FOGLEMAN_256, color="0.85", label="fogleman/sdf 256³ (readme)")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("time to mesh (s), 64-512 cells")
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=2)
+    fig.suptitle("Mesh error against time: narrow band vs dense grid (same evaluator, same run)")
+    fig.tight_layout()
+    from sdfcore.io_utils import atomic_path
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    print(f"\nchart: {path}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
