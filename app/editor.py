@@ -50,6 +50,7 @@ class EditorApp:
         self.last_screenshot: Optional[np.ndarray] = None
         self.features = panels.integrations.Features()
         self.rects: dict[str, tuple] = {}        # widget rectangles by name, see panels.mark
+        self.select_tab: Optional[str] = None     # a Properties tab to bring to front next frame
 
     # --- the loop's questions ---------------------------------------------------------------
     def poke(self) -> None:

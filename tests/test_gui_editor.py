@@ -343,9 +343,14 @@ def test_scripted_mode_without_display_and_without_torch(tmp_path):
     from PIL import Image
     img = np.asarray(Image.open(out).convert("RGB")).astype(int)
     assert img.shape == (800, 1280, 3)
-    # the bottle is in the middle of the viewport: green, not sky
-    centre = img[400:480, 560:640]
-    assert (centre[..., 1] > centre[..., 0] + 30).mean() > 0.5
+    # the bottle's body fills the lower middle of the viewport: green, not sky
+    from app.panels import LEFT_WIDTH, RIGHT_WIDTH
+    cx = (LEFT_WIDTH + 1280 - RIGHT_WIDTH) // 2
+    body = img[500:560, cx - 40:cx + 40]
+    green = (body[..., 1] > body[..., 0] + 10) & (body[..., 1] > body[..., 2] + 5)   # lit or shaded
+    assert green.mean() > 0.9
+    sky = img[100:140, LEFT_WIDTH + 20:LEFT_WIDTH + 80]
+    assert (sky.min(-1) > 200).mean() > 0.9
 
 
 def test_edit_without_display_explains(tmp_path):
@@ -353,3 +358,75 @@ def test_edit_without_display_explains(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "sdfcore.cli", "edit"], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "no display" in proc.stderr and "--screenshot" in proc.stderr
+
+
+def _wait_job(app, seconds=90):
+    import time as _t
+    job = app.state.jobs.jobs[-1]
+    end = _t.monotonic() + seconds
+    while job.active and _t.monotonic() < end:
+        yield
+    yield from frames(2)                      # the callback runs on the UI thread
+
+
+def scenario_integrations(app, out):
+    import dataclasses
+    from imgui_bundle import imgui
+    from app.panels import integrations
+    io, st, r = imgui.get_io(), app.state, {}
+    yield from frames(3)
+    r["features"] = [app.features.mesh, app.features.dataset, app.features.predict]
+    # mesh export through the job runner
+    d = integrations._dialogs(app)["mesh"]
+    d.path, d.resolution = str(Path(out) / "bottle.obj"), 48
+    integrations.start_export(st, app, d)
+    yield from _wait_job(app)
+    job = st.jobs.jobs[-1]
+    r["mesh"] = [job.status, job.error, Path(d.path).exists(), getattr(job, "summary", "")]
+    # the dataset tab: options, live preview, generate
+    app.select_tab = "Dataset"
+    yield from frames(3)
+    panel = app.dataset_panel
+    r["previews"] = len(panel.previews)
+    r["preview_error"] = panel.error
+    panel.options = dataclasses.replace(panel.options, size=4, resolution=(32, 32), seed=7)
+    panel.out_dir = str(Path(out) / "ds")
+    yield from frames(2)
+    yield from click(io, centre(app, "dataset.generate"))
+    yield from _wait_job(app)
+    job = st.jobs.jobs[-1]
+    r["dataset"] = [job.status, job.error, len(list(Path(out, "ds").rglob("*.png")))]
+    # image to model: the viewport's own picture of the bottle as input
+    from sdfcore.io_utils import save_png
+    image = Path(out) / "input.png"
+    save_png(image, app.viewport.read_colour())
+    shapes_before = len(st.scene.shapes)
+    steps_before = len(st.history.undo_stack)
+    integrations.start_predict(st, app, str(image))
+    yield from _wait_job(app, 150)
+    job = st.jobs.jobs[-1]
+    r["predict"] = [job.status, job.error, getattr(job, "summary", "")]
+    r["predict_shapes"] = len(st.scene.shapes) if st.image_overlay else 0
+    r["error_shown"] = st.error
+    r["overlay"] = st.image_overlay is not None and st.image_overlay["texture"] is not None
+    r["predict_undo_steps"] = len(st.history.undo_stack) - steps_before
+    st.undo()
+    r["shapes_after_undo"] = len(st.scene.shapes) == shapes_before
+    np.save(Path(out) / "window.npy", app.read_window())
+    save(out, r)
+
+
+def test_integrations_run_as_jobs(display, tmp_path):
+    r, out = run_scenario("scenario_integrations", display, tmp_path,
+                          scene=ROOT / "examples" / "bottle.csv", timeout=240)
+    assert r["features"] == [True, True, True]
+    assert r["mesh"][0] == "done" and r["mesh"][2], r["mesh"]
+    assert r["previews"] == 8 and not r["preview_error"]
+    assert r["dataset"][0] == "done" and r["dataset"][2] >= 4, r["dataset"]
+    assert r["predict"][0] == "done", r["predict"]
+    if "weights" in r["predict"][2] and "not found" in r["predict"][2]:
+        # no trained model in this checkout: the editor says so and changes nothing
+        assert "not found" in r["error_shown"] and r["predict_undo_steps"] == 0
+    else:
+        assert r["predict_shapes"] >= 1 and r["overlay"], r["predict"]
+        assert r["predict_undo_steps"] == 1 and r["shapes_after_undo"]

@@ -42,20 +42,25 @@ def draw_all(state, app) -> None:
     if imgui.begin("Properties", None, FIXED)[0]:
         imgui.push_item_width(-135)          # leave room for the labels on the right
         if imgui.begin_tab_bar("tabs"):
-            if imgui.begin_tab_item("Inspector")[0]:
+            def tab(name):
+                flags = imgui.TabItemFlags_.set_selected if app.select_tab == name else 0
+                return imgui.begin_tab_item(name, None, flags)[0]
+            if tab("Inspector"):
                 inspector.draw(state, app)
                 imgui.end_tab_item()
-            if imgui.begin_tab_item("Render")[0]:
+            if tab("Render"):
                 render_panel.draw(state, app)
                 imgui.end_tab_item()
+            jobs_flags = imgui.TabItemFlags_.set_selected if app.select_tab == "Jobs" else 0
             jobs_label = f"Jobs ({sum(j.active for j in state.jobs.jobs)})###Jobs"
-            if imgui.begin_tab_item(jobs_label)[0]:
+            if imgui.begin_tab_item(jobs_label, None, jobs_flags)[0]:
                 jobs_panel.draw(state, app)
                 imgui.end_tab_item()
-            if imgui.begin_tab_item("Dataset")[0]:
+            if tab("Dataset"):
                 integrations.draw_dataset(state, app)
                 imgui.end_tab_item()
             imgui.end_tab_bar()
+        app.select_tab = None
         imgui.pop_item_width()
     imgui.end()
 

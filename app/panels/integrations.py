@@ -184,14 +184,21 @@ def start_predict(state, app, image_path) -> None:
         if job.status != "done":
             return
         scene, info = job.result
+        conf = float(info.get("confidence", 0.0))
+        message = str(info.get("message", "") or "")
+        if not scene.shapes:
+            state.error = f"Image to model found no shapes in {image_path}: {message}"
+            job.summary = message
+            return
         from ..commands import ReplaceShapes
         state.push(ReplaceShapes(scene.shapes, label="image to model"))
         from PIL import Image
         img = np.asarray(Image.open(image_path).convert("RGB"))
-        conf = float(info.get("confidence", 1.0))
-        state.image_overlay = {"image": img, "mask": info.get("mask"), "confidence": conf,
-                               "path": str(image_path), "texture": None}
-        job.summary = f"{len(scene.shapes)} shapes, confidence {conf:.2f}"
+        silhouette = info.get("silhouette")
+        state.image_overlay = {"image": img, "mask": silhouette if silhouette is not None else info.get("mask"),
+                               "confidence": conf, "low": bool(info.get("low_confidence", conf < 0.5)),
+                               "message": message, "path": str(image_path), "texture": None}
+        job.summary = f"{len(scene.shapes)} shapes, confidence {conf:.2f}" + (f": {message}" if message else "")
         app.viewport.invalidate()
     state.jobs.submit(f"image to model {Path(image_path).name}", work, done)
 
@@ -223,8 +230,10 @@ def draw_image_overlay(state, app, x, y, w, h) -> None:
     imgui.set_cursor_screen_pos((x + w - iw - 10, y + h - ih - 40))
     imgui.image(imgui.ImTextureRef(app.ui.register_texture(tex)), (iw, ih))
     imgui.set_cursor_screen_pos((x + w - iw - 10, y + h - 36))
-    if ov["confidence"] < 0.5:
+    if ov["low"]:
         imgui.text_colored((1.0, 0.7, 0.2, 1.0), f"Low confidence {ov['confidence']:.2f}: check the result")
+        if ov["message"] and imgui.is_item_hovered():
+            imgui.set_tooltip(ov["message"])
     else:
         imgui.text(f"input image, confidence {ov['confidence']:.2f}")
     imgui.same_line()
@@ -272,6 +281,7 @@ class DatasetPanel:
         self.options = DatasetOptions(size=100)
         self.out_dir = str(Path.cwd() / "datasets")
         self.preview_key = None
+        self.preview_options = None          # the options previewed, with their seed fixed
         self.previews = []
         self.error = None
 
@@ -298,6 +308,12 @@ def _option_widget(name, value, hint):
     if isinstance(value, float):
         return imgui.input_float(label, value, 0.0, 0.0, "%.4g")
     if isinstance(value, str):
+        from sdfcore.dataset import options as options_module
+        choices = getattr(options_module, name.upper(), None) or getattr(options_module, name.upper() + "S", None)
+        if choices and value in choices:
+            choices = list(choices)
+            c, k = imgui.combo(label, choices.index(value), choices)
+            return c, choices[k]
         return imgui.input_text(label, value)
     if value is None and "int" in str(hint):
         c, on = imgui.checkbox(f"{label}: fixed", False)
@@ -358,8 +374,11 @@ def draw_dataset(state, app) -> None:
         imgui.text_colored((1, 0.4, 0.4, 1), panel.error)
     _previews(state, app, panel)
     _, panel.out_dir = imgui.input_text("output folder", panel.out_dir)
-    if imgui.button("Generate"):
-        options, out_dir = opts, panel.out_dir
+    generate_clicked = imgui.button("Generate")
+    from . import mark
+    mark(app, "dataset.generate")
+    if generate_clicked:
+        options, out_dir = panel.preview_options or opts, panel.out_dir
 
         def work(progress, cancel):
             from sdfcore.dataset import generate
@@ -381,20 +400,24 @@ def _previews(state, app, panel, count: int = 8, side: int = 72) -> None:
             tex.release()
         panel.previews = []
         try:
+            # a random seed is drawn once here, so Generate makes the images previewed
+            resolve = getattr(panel.options, "resolved", None)
+            panel.preview_options = resolve() if resolve else panel.options
             from sdfcore.dataset import sample_scene
             from sdfcore.render import Renderer
             renderer = getattr(app, "preview_renderer", None) or Renderer(app.ctx)
             app.preview_renderer = renderer
             res = panel.options.resolution
             w, h = (min(res[0], 128), min(res[1], 128))
-            for k in range(count):
-                scene = sample_scene(panel.options, k)
+            for k in range(min(count, int(getattr(panel.options, "size", count)))):
+                scene = sample_scene(panel.preview_options, k)
                 colour = renderer.render(scene, w, h).colour
                 rgba = np.dstack([colour, np.full(colour.shape[:2], 255, np.uint8)])
                 panel.previews.append(app.ctx.texture((w, h), 4, np.ascontiguousarray(rgba).tobytes()))
         except Exception as e:  # noqa: BLE001 - bad options show as a message, not a crash
             panel.error = f"preview: {e}"
-    imgui.text("Preview (first images):")
+    seed = getattr(panel.preview_options, "seed", None)
+    imgui.text(f"Preview (first images, seed {seed}):")
     for k, tex in enumerate(panel.previews):
         if k % 4:
             imgui.same_line()

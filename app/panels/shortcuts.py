@@ -36,8 +36,6 @@ def handle(state, app) -> None:
         return
     if _pressed(K.f12):
         app.screenshot()
-    if io.want_capture_keyboard and not app.nav.hovered:
-        return                           # a panel has keyboard focus
     if _pressed(K.delete) or _pressed(K.x):
         state.delete_selected()
     elif _pressed(K.f):
