@@ -155,6 +155,7 @@ def run_editor(path: Optional[str] = None, *, frames: Optional[int] = None,
     app = EditorApp(wnd.ctx, state, wnd.size)
     config = EditorWindow(app, ctx=wnd.ctx, wnd=wnd)
     wnd.config = config
+    app.window = config
     if path:
         if not state.open(path):
             print(f"sdfnet edit: {state.error}", file=sys.stderr)

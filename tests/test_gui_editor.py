@@ -42,9 +42,11 @@ def display():
         proc.wait(10)
 
 
-def run_scenario(name, display, tmp_path, scene=None, timeout=150):
+def run_scenario(name, display, tmp_path, scene=None, timeout=150, state_from=None):
     out = tmp_path / name
     out.mkdir()
+    if state_from is not None:
+        shutil.copytree(state_from, out / "state")
     code = (
         "import importlib.util, sys\n"
         f"sys.path.insert(0, {str(ROOT)!r})\n"
@@ -430,3 +432,62 @@ def test_integrations_run_as_jobs(display, tmp_path):
     else:
         assert r["predict_shapes"] >= 1 and r["overlay"], r["predict"]
         assert r["predict_undo_steps"] == 1 and r["shapes_after_undo"]
+
+
+def scenario_crash_after_autosave(app, out):
+    """Edit, let the autosave write the recovery file, then die without any clean-up."""
+    st = app.state
+    yield from frames(2)
+    st.edit_shape(0, position=(3.0, 0.5, -1.0))
+    st.AUTOSAVE_SECONDS = 0.0
+    yield from frames(2)
+    save(out, {"recovery_written": (Path(out) / "state" / "recovery.csv").exists()})
+    os._exit(0)                                   # like a kill: no shutdown, no save
+
+
+def scenario_restore_drop_f12_quit_guard(app, out):
+    from imgui_bundle import imgui
+    io, st, r = imgui.get_io(), app.state, {}
+    st.check_recovery()                           # what a normal start does
+    yield from frames(3)
+    r["offer"] = st.recovery_offer is not None
+    yield from click(io, centre(app, "modal.restore"))
+    r["restored_position"] = list(st.scene.shapes[0].position)
+    r["dirty_after_restore"] = st.dirty
+    # F12 saves a screenshot of the window into the working folder
+    yield from key(io, imgui.Key.f12)
+    yield from frames(2)
+    r["screenshots"] = [p.name for p in Path(out).glob("sdfnet_*.png")]
+    # dropping a CSV on the window opens it (after the unsaved-changes question)
+    app.drop_files([str(ROOT / "examples" / "csg_union.csv")])
+    yield from frames(3)
+    r["guard_before_drop"] = st.confirm_quit
+    yield from click(io, centre(app, "modal.dont_save"))
+    r["after_drop"] = [st.path.name if st.path else None, len(st.scene.shapes)]
+    # closing the window with unsaved changes asks first
+    st.edit_shape(0, position=(0.0, 1.0, 0.0))
+    app.window.wnd.close()
+    yield from frames(3)
+    r["still_open"] = not app.window.wnd.is_closing and not st.quit_requested
+    r["guard_on_close"] = st.confirm_quit
+    save(out, r)
+    yield from click(io, centre(app, "modal.dont_save"))
+    yield from frames(50)                         # the loop ends by itself once quitting
+    save(out, dict(r, loop_did_not_end=True))
+
+
+def test_crash_recovery_drop_screenshot_and_quit_guard(display, tmp_path):
+    r, out = run_scenario("scenario_crash_after_autosave", display, tmp_path,
+                          scene=ROOT / "examples" / "bottle.csv")
+    assert r["recovery_written"]
+    # the next start, same state folder
+    state = out / "state"
+    shutil.copytree(state, tmp_path / "state_copy")
+    r, out2 = run_scenario("scenario_restore_drop_f12_quit_guard", display, tmp_path,
+                           scene=None, state_from=tmp_path / "state_copy")
+    assert r["offer"] and r["restored_position"] == [3.0, 0.5, -1.0] and r["dirty_after_restore"]
+    assert len(r["screenshots"]) == 1
+    assert r["guard_before_drop"] and r["after_drop"] == ["csg_union.csv", 2]
+    assert r["still_open"] and r["guard_on_close"]
+    assert "loop_did_not_end" not in r
+    assert not (out2 / "state" / "recovery.csv").exists()   # a deliberate quit leaves none

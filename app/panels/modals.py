@@ -30,6 +30,7 @@ def _unsaved(state, app) -> None:
             state.confirm_quit = False
             imgui.close_current_popup()
             menu.save(state, app, then=lambda: _run_pending(state))
+        from . import mark
         imgui.same_line()
         if imgui.button("Don't save"):
             state.confirm_quit = False
@@ -38,6 +39,7 @@ def _unsaved(state, app) -> None:
                 state.quit_without_saving()
             else:
                 _run_pending(state)
+        mark(app, "modal.dont_save")
         imgui.same_line()
         if imgui.button("Cancel"):
             state.confirm_quit = False
@@ -57,6 +59,8 @@ def _recovery(state, app) -> None:
             state.restore_recovery()
             app.viewport.invalidate()
             imgui.close_current_popup()
+        from . import mark
+        mark(app, "modal.restore")
         imgui.same_line()
         if imgui.button("Discard"):
             state.discard_recovery()
