@@ -165,7 +165,7 @@ def test_sharp_mode_keeps_box_edges_that_marching_cubes_rounds():
         r = m.metadata["report"]
         err[sharp] = quality.distance_to_mesh(edges, np.asarray(m.vertices), np.asarray(m.faces))
         assert r["volume"] == pytest.approx(8.0, rel=0.02)
-        assert r["winding_consistent"] and r["outward"]
+        assert r["watertight"] and r["winding_consistent"] and r["outward"]
         assert r["hausdorff_voxels"] <= 1.0
     assert err[True].mean() < 0.25 * err[False].mean()
     assert err[True].max() < err[False].max()
@@ -183,3 +183,17 @@ def test_true_surface_samples_lie_on_the_zero_set_and_skip_touching_faces():
     assert np.abs(field.distance(truth, precise=True)).max() < 1e-6
     inner = (np.abs(truth[:, 0]) < 1e-3) & (np.abs(truth[:, 1]) < 0.45) & (np.abs(truth[:, 2]) < 0.45)
     assert not inner.any()
+
+
+def test_sharp_mode_splits_voxels_with_two_sheets_and_stays_closed():
+    """Thin walls put two sheets of surface in one voxel; one vertex per sheet keeps it closed."""
+    from sdfcore.mesh.dual import _components
+    # a voxel whose two opposite corners are inside: two separate sheets
+    v = np.full((1, 8), 1.0)
+    v[0, 0] = v[0, 7] = -1.0
+    labels = _components(v)
+    assert len(set(labels[0][labels[0] < 99].tolist())) == 2
+    m = mesh_scene(csg_scene(), resolution=40, sharp=True, measure=True)
+    r = m.metadata["report"]
+    assert r["watertight"] and r["winding_consistent"] and r["outward"]
+    assert r["hausdorff_voxels"] <= 1.0

@@ -59,10 +59,107 @@ def _crossings(field: SceneField, p0, p1, v0, v1):
     return p0 + (p1 - p0) * t[:, None]
 
 
+def _corner_values(band: Band, voxels: np.ndarray) -> np.ndarray:
+    """(V, 8) sample values at the corners of global voxels (all inside kept blocks)."""
+    b = band.grid.block
+    lookup = np.full(band.grid.blocks, -1, np.int64)
+    lookup[tuple(band.blocks.T)] = np.arange(len(band.blocks))
+    blk = lookup[tuple((voxels // b).T)]
+    if np.any(blk < 0):
+        raise RuntimeError("a cut voxel lies outside the narrow band")
+    local = voxels % b
+    out = np.empty((len(voxels), 8), np.float32)
+    for c, off in enumerate(_CORNERS):
+        x = local + off
+        out[:, c] = band.values[blk, x[:, 0], x[:, 1], x[:, 2]]
+    return out
+
+
 # the four voxels around an edge along `axis`, in a cycle, as offsets to the edge's start
 _RING = {0: [(0, 0, 0), (0, -1, 0), (0, -1, -1), (0, 0, -1)],
          1: [(0, 0, 0), (0, 0, -1), (-1, 0, -1), (-1, 0, 0)],
          2: [(0, 0, 0), (-1, 0, 0), (-1, -1, 0), (0, -1, 0)]}
+
+
+# A voxel's corner c sits at (c & 1, c >> 1 & 1, c >> 2 & 1); its edge 4a + u + 2v runs along
+# axis a from the corner whose other two coordinates (in axis order) are (u, v).
+def _edge_id(axis: int, lo) -> int:
+    u, v = (lo[i] for i in range(3) if i != axis)
+    return 4 * axis + u + 2 * v
+
+
+def _corner_id(xyz) -> int:
+    return int(xyz[0]) + 2 * int(xyz[1]) + 4 * int(xyz[2])
+
+
+def _faces():
+    """Per face: 4 corners in a cycle and the 4 edges between consecutive ones."""
+    out = []
+    for axis in range(3):
+        p, q = (i for i in range(3) if i != axis)
+        for side in (0, 1):
+            corners = []
+            for a, b in ((0, 0), (1, 0), (1, 1), (0, 1)):
+                c = [0, 0, 0]
+                c[axis], c[p], c[q] = side, a, b
+                corners.append(c)
+            edges = []
+            for k in range(4):
+                c0, c1 = np.array(corners[k]), np.array(corners[(k + 1) % 4])
+                along = int(np.flatnonzero(c0 != c1)[0])
+                edges.append(_edge_id(along, np.minimum(c0, c1)))
+            out.append(([_corner_id(c) for c in corners], edges))
+    return out
+
+
+_FACES = _faces()
+_CORNERS = np.array([(c & 1, c >> 1 & 1, c >> 2 & 1) for c in range(8)])
+_EDGE_ENDS = np.array([[_corner_id(lo), _corner_id(lo + np.eye(3, dtype=int)[a])]
+                       for a in range(3)
+                       for lo in [np.insert(np.array([u, v]), a, 0)
+                                  for v in (0, 1) for u in (0, 1)]])
+
+
+def _components(corner_values: np.ndarray) -> np.ndarray:
+    """(V, 12) label per voxel edge: cut edges on one sheet of surface share a label.
+
+    Two cut edges of a face are joined when the surface's curve on that face links them; a
+    face with four cuts is resolved by the asymptotic decider (the bilinear saddle's sign),
+    which both voxels sharing the face compute from the same four values, so they agree.
+    """
+    inside = corner_values < 0
+    cut = inside[:, _EDGE_ENDS[:, 0]] != inside[:, _EDGE_ENDS[:, 1]]
+    big = np.int64(99)
+    labels = np.where(cut, np.arange(12), big)
+    pairs = []                                   # (edge i, edge j, mask)
+    for corners, edges in _FACES:
+        v = corner_values[:, corners]
+        c = cut[:, edges]
+        n = c.sum(1)
+        denom = v[:, 0] + v[:, 2] - v[:, 1] - v[:, 3]
+        saddle = (v[:, 0] * v[:, 2] - v[:, 1] * v[:, 3]) / np.where(denom == 0, 1e-30, denom)
+        diagonal02 = (saddle < 0) == inside[:, corners[0]]   # corners 0 and 2 are linked
+        for i in range(4):
+            for j in range(i + 1, 4):
+                ok = (n == 2) & c[:, i] & c[:, j]
+                if j == i + 1 or (i, j) == (0, 3):         # neighbours on the face cycle
+                    around = {(0, 1): 1, (1, 2): 2, (2, 3): 3, (0, 3): 0}[(i, j)]
+                    # the curve cuts off corner `around`: right when that corner is isolated
+                    isolated = diagonal02 if around in (1, 3) else ~diagonal02
+                    ok |= (n == 4) & isolated
+                pairs.append((edges[i], edges[j], ok))
+    for _ in range(12):
+        changed = False
+        for i, j, ok in pairs:
+            low = np.minimum(labels[:, i], labels[:, j])
+            upd = ok & ((labels[:, i] != low) | (labels[:, j] != low))
+            if upd.any():
+                changed = True
+                labels[upd, i] = low[upd]
+                labels[upd, j] = low[upd]
+        if not changed:
+            break
+    return labels
 
 
 def dual_contour_band(field: SceneField, band: Band, progress=None, cancel=None):
@@ -94,10 +191,24 @@ def dual_contour_band(field: SceneField, band: Band, progress=None, cancel=None)
     vkey = (ring[..., 0] << 42) | (ring[..., 1] << 21) | ring[..., 2]
     voxel_keys, voxel_of = np.unique(vkey.reshape(-1), return_inverse=True)
     voxel_of = voxel_of.reshape(-1, 4)
+    voxel_xyz = np.stack([voxel_keys >> 42, (voxel_keys >> 21) & ((1 << 21) - 1),
+                          voxel_keys & ((1 << 21) - 1)], 1)
 
-    # QEF per voxel, accumulated over the crossings on its edges
-    nv = len(voxel_keys)
-    owner = voxel_of.reshape(-1)
+    # one vertex per sheet of surface in a voxel (a voxel two sheets pass through gets two)
+    labels = _components(_corner_values(band, voxel_xyz))
+    local_edge = np.empty((len(start), 4), np.int64)
+    for ax in range(3):
+        sel = axis == ax
+        for k, off in enumerate(_RING[ax]):
+            local_edge[sel, k] = _edge_id(ax, -np.array(off))
+    sheet = labels[voxel_of, local_edge]
+    vertex_keys, vertex_of = np.unique(voxel_of * 16 + sheet, return_inverse=True)
+    vertex_of = vertex_of.reshape(-1, 4)
+    vertex_voxel = vertex_keys // 16
+
+    # QEF per vertex, accumulated over the crossings on its sheet's edges
+    nv = len(vertex_keys)
+    owner = vertex_of.reshape(-1)
     pts = np.repeat(cross, 4, axis=0)
     nrm = np.repeat(normal, 4, axis=0)
     ata = np.zeros((nv, 3, 3))
@@ -109,13 +220,11 @@ def dual_contour_band(field: SceneField, band: Band, progress=None, cancel=None)
     w, vec = np.linalg.eigh(ata)
     inv = np.where(w > TRUNCATE * w[:, -1:], 1.0 / np.maximum(w, 1e-30), 0.0)
     x = mass + np.einsum("nij,nj,nkj,nk->ni", vec, inv, vec, atb)
-    voxel_xyz = np.stack([voxel_keys >> 42, (voxel_keys >> 21) & ((1 << 21) - 1),
-                          voxel_keys & ((1 << 21) - 1)], 1)
-    cell_lo = grid.lo + voxel_xyz * h
+    cell_lo = grid.lo + voxel_xyz[vertex_voxel] * h
     vertices = np.clip(x, cell_lo, cell_lo + h)
 
     # quads: the ring runs counter-clockwise about +axis; flip where the edge leaves the solid
-    q = voxel_of
+    q = vertex_of
     flip = v0 >= 0                      # start outside, end inside: outside lies towards -axis
     q = np.where(flip[:, None], q[:, ::-1], q)
     # split along the shorter diagonal for better triangles
