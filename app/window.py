@@ -169,8 +169,11 @@ def run_editor(path: Optional[str] = None, *, frames: Optional[int] = None,
     first_frame = None
     try:
         n = 0
+        title = None
         while not wnd.is_closing and not state.quit_requested:
-            wnd.title = state.title
+            if state.title != title:
+                # only on change: setting a title is an X event that would wake the wait below
+                title = wnd.title = state.title
             if steps is not None:
                 try:
                     next(steps)
