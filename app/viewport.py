@@ -64,6 +64,8 @@ class Viewport:
         self._tex_size = (w, h)
 
     def choose_scale(self, width: int, height: int, interacting: bool, adaptive: bool) -> float:
+        if self.frames_drawn == 0 and adaptive:
+            return 0.5                      # the very first frame: show the editor sooner
         if not (interacting and adaptive) or self.pixel_cost is None:
             return 1.0
         want = self.target_seconds / max(self.pixel_cost * width * height, 1e-9)

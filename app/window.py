@@ -201,7 +201,8 @@ def run_editor(path: Optional[str] = None, *, frames: Optional[int] = None,
             app.frame(wnd.fbo)
         app.first_frame_seconds = first_frame
         if os.environ.get("SDFNET_EDIT_TIMING"):
-            print(f"first frame {first_frame:.3f} s after run_editor; {n} frames", file=sys.stderr)
+            print(f"first frame {first_frame:.3f} s after run_editor (wall clock {time.time() - time.perf_counter() + t0 + first_frame:.3f}); "
+                  f"{n} frames", file=sys.stderr)
     finally:
         if state.quit_requested or scripted:
             pass
