@@ -220,6 +220,16 @@ def scenario_gizmo_drag(app, out):
     yield from drag(io, (x + 30, y + 40), (x + 130, y + 40))
     r["camera_after_orbit"] = list(st.view.camera.position)
     r["position_after_orbit"] = list(st.scene.shapes[0].position)
+    # E switches the gizmo to rotate, W back to move
+    yield from move(io, (x + w / 2, y + h / 2))
+    yield from key(io, imgui.Key.e)
+    r["gizmo_after_e"] = st.view.gizmo_op
+    yield from key(io, imgui.Key.w)
+    r["gizmo_after_w"] = st.view.gizmo_op
+    # drag the first outliner row onto the third: the first shape goes last
+    names = [s.primitive.name for s in st.scene.shapes]
+    yield from drag(io, centre(app, "outliner.row0"), centre(app, "outliner.row2"), steps=8)
+    r["order_before"], r["order_after"] = names, [s.primitive.name for s in st.scene.shapes]
     save(out, r)
 
 
@@ -285,6 +295,9 @@ def test_gizmo_drag_moves_shape_not_camera(display, tmp_path):
     assert r["gizmo_steps"] == 1
     assert r["position_after_orbit"] == pytest.approx(r["position_after"])
     assert np.linalg.norm(np.subtract(r["camera_after_orbit"], r["camera_after"])) > 0.5
+    assert r["gizmo_after_e"] == "rotate" and r["gizmo_after_w"] == "translate"
+    before = r["order_before"]
+    assert r["order_after"] == [before[1], before[2], before[0]]
 
 
 def _red(img, rect):
