@@ -19,6 +19,32 @@ import numpy as np
 from sdfcore.scene import Scene
 
 
+# Composites the raymarched colour with an outline around the selected shape, found from the
+# shape-id target (no distance function here: those live only in shaders/ and sdf_torch).
+OUTLINE_FRAGMENT = """#version 330 core
+uniform sampler2D u_colour;
+uniform sampler2D u_data;
+uniform float u_selected;
+uniform vec2 u_texel;
+in vec2 v_uv;
+out vec4 f_colour;
+bool isSelected(vec2 uv) {
+    vec4 d = texture(u_data, uv);
+    return d.z > 0.5 && abs(d.y - u_selected) < 0.5;
+}
+void main() {
+    vec3 c = texture(u_colour, v_uv).rgb;
+    bool inside = isSelected(v_uv);
+    bool edge = false;
+    for (int i = -2; i <= 2; i++)
+        for (int j = -2; j <= 2; j++)
+            if (isSelected(v_uv + vec2(i, j) * u_texel) != inside) edge = true;
+    if (edge) c = mix(c, vec3(1.0, 0.62, 0.15), 0.85);
+    f_colour = vec4(c, 1.0);
+}
+"""
+
+
 @dataclass
 class FrameStats:
     seconds: float = 0.0
@@ -44,17 +70,23 @@ class Viewport:
         self.error: Optional[str] = None
         self.drawn_scene: Optional[Scene] = None
         self.pixel_cost = None              # seconds per pixel, measured (for the adaptive scale)
+        self.display = None                 # what the editor shows: colour + selection outline
+        self._display_fbo = None
+        self._outline = None
 
     def _ensure(self, w: int, h: int) -> None:
         if self._tex_size == (w, h):
             return
         import moderngl
-        old = (self.fbo, self.colour, self.data)
+        old = (self.fbo, self.colour, self.data, self._display_fbo, self.display)
         self.colour = self.ctx.texture((w, h), 4)
         self.colour.filter = (moderngl.LINEAR, moderngl.LINEAR)
         self.data = self.ctx.texture((w, h), 4, dtype="f4")
         self.data.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.fbo = self.ctx.framebuffer([self.colour, self.data])
+        self.display = self.ctx.texture((w, h), 4)
+        self.display.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        self._display_fbo = self.ctx.framebuffer([self.display])
         # bind the new one before releasing the old: moderngl re-binds the last bound
         # framebuffer after creating one, and a deleted one is a GL error
         self.fbo.use()
@@ -73,13 +105,30 @@ class Viewport:
         # quantise so small cost jitter does not re-render at a slightly different size
         return max(self.MIN_SCALE, math.floor(scale * 20) / 20)
 
+    def _composite(self, selected: Optional[int]) -> None:
+        if self._outline is None:
+            from sdfcore.codegen import VERTEX_SOURCE
+            prog = self.ctx.program(vertex_shader=VERTEX_SOURCE, fragment_shader=OUTLINE_FRAGMENT)
+            self._outline = (prog, self.ctx.vertex_array(prog, []))
+        prog, vao = self._outline
+        w, h = self._tex_size
+        self.colour.use(0)
+        self.data.use(1)
+        prog["u_colour"].value, prog["u_data"].value = 0, 1
+        prog["u_selected"].value = float(selected) if selected is not None else -10.0
+        prog["u_texel"].value = (1.0 / w, 1.0 / h)
+        self._display_fbo.use()
+        self._display_fbo.viewport = (0, 0, w, h)
+        vao.render(vertices=3)
+
     def update(self, scene: Scene, camera, revision: int, width: int, height: int,
-               interacting: bool = False, adaptive: bool = True) -> bool:
+               interacting: bool = False, adaptive: bool = True, selected: Optional[int] = None) -> bool:
+        """`selected`: scene index of the shape to outline (None: no outline)."""
         """Draw if anything shown changed; True when a new image was drawn."""
         width, height = max(int(width), 1), max(int(height), 1)
         scale = self.choose_scale(width, height, interacting, adaptive)
         cam_key = (tuple(camera.position), tuple(camera.target), tuple(camera.up), camera.fov_y)
-        key = (revision, cam_key, width, height, scale)
+        key = (revision, cam_key, width, height, scale, selected)
         if key == self._key:
             return False
         w, h = max(1, round(width * scale)), max(1, round(height * scale))
@@ -89,6 +138,8 @@ class Viewport:
         t0 = time.perf_counter()
         self.fbo.clear(0.0, 0.0, 0.0, 1.0)
         self.drawn_scene = self.renderer.draw(shown, self.fbo, w, h)
+        visible = [i for i, s in enumerate(scene.shapes) if s.visible]
+        self._composite(visible.index(selected) if selected in visible else None)
         self.ctx.finish()                   # honest timing, and the image is ready to show
         seconds = time.perf_counter() - t0
         self.error = self.renderer.error
@@ -125,12 +176,16 @@ class Viewport:
 
     def read_colour(self) -> np.ndarray:
         w, h = self._tex_size
-        rgb = np.frombuffer(self.colour.read(), np.uint8).reshape(h, w, 4)[::-1, :, :3]
+        rgb = np.frombuffer(self.display.read(), np.uint8).reshape(h, w, 4)[::-1, :, :3]
         return np.ascontiguousarray(rgb)
 
     def release(self) -> None:
-        for obj in (self.fbo, self.colour, self.data):
+        for obj in (self.fbo, self.colour, self.data, self._display_fbo, self.display):
             if obj is not None:
                 obj.release()
-        self.fbo = self.colour = self.data = None
+        if self._outline is not None:
+            for obj in reversed(self._outline):
+                obj.release()
+            self._outline = None
+        self.fbo = self.colour = self.data = self._display_fbo = self.display = None
         self._tex_size = (0, 0)

@@ -264,6 +264,8 @@ def scenario_viewport_pixels(app, out):
     px, py = r["projected2"]
     yield from click(io, (x + px, y + py))
     r["picked"] = st.selection
+    yield from settle(app)
+    np.save(Path(out) / "window3.npy", app.read_window())
     save(out, r)
 
 
@@ -327,6 +329,13 @@ def test_viewport_shows_shape_where_camera_projects_it(display, tmp_path):
     assert not r["wants_frame_when_still"] and r["redraws_while_still"] == 0
     assert r["full_scale_after_orbit"] == 1.0
     assert r["picked"] == 0
+    # the selected sphere gets an orange outline, which was not there before
+    def orange(img):
+        x, y, w, h = (int(round(v)) for v in r["viewport_rect"])
+        v = img[y:y + h, x:x + w].astype(int)
+        return int(((v[..., 0] > 200) & (v[..., 1] > 110) & (v[..., 1] < 190) & (v[..., 2] < 100)).sum())
+    assert orange(np.load(out / "window2.npy")) == 0
+    assert orange(np.load(out / "window3.npy")) > 100
 
 
 def test_imgui_panels_draw_text(display, tmp_path):

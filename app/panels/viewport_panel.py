@@ -71,10 +71,11 @@ def draw(state, app, rect) -> None:
     imgui.pop_style_var()
     view_cam = state.view.camera
     vp = app.viewport
-    if vp.update(state.scene, view_cam, state.revision, w, h, _interacting(state, app), state.view.adaptive):
+    if vp.update(state.scene, view_cam, state.revision, w, h, _interacting(state, app), state.view.adaptive,
+                 selected=state.selection):
         app.viewport_times.append(vp.stats.seconds)
         vp.depth = None
-    tex_id = app.ui.register_texture(vp.colour)
+    tex_id = app.ui.register_texture(vp.display)
     imgui.image(imgui.ImTextureRef(tex_id), (w, h), (0, 1), (1, 0))
     nav.hovered = imgui.is_item_hovered()
     dl = imgui.get_window_draw_list()
