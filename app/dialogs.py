@@ -35,6 +35,7 @@ class Dialogs:
         self.injected: deque[str] = deque()
         self._pending = None                 # (pfd dialog, callback)
         self.prompt: Optional[PathPrompt] = None
+        self.rects: dict[str, tuple] = {}    # where the prompt's widgets are (tests click there)
 
     def inject(self, *answers: str) -> None:
         self.injected.extend(str(a) for a in answers)
@@ -86,8 +87,11 @@ class Dialogs:
         if imgui.begin_popup_modal(p.title, None, imgui.WindowFlags_.always_auto_resize)[0]:
             imgui.text("Path:")
             imgui.set_next_item_width(500)
+            if imgui.is_window_appearing():
+                imgui.set_keyboard_focus_here()
             entered, p.text = imgui.input_text("##path", p.text,
                                                imgui.InputTextFlags_.enter_returns_true)
+            self.rects["path"] = (tuple(imgui.get_item_rect_min()), tuple(imgui.get_item_rect_max()))
             folder = Path(p.text).expanduser()
             folder = folder if folder.is_dir() else folder.parent
             pattern = FILTERS.get(p.kind, ["", "*"])[1].split()

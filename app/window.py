@@ -181,6 +181,8 @@ def run_editor(path: Optional[str] = None, *, frames: Optional[int] = None,
                     break
             if scripted or app.wants_frame():
                 app.size = wnd.size
+                bw, bh = wnd.buffer_size
+                imgui.get_io().display_framebuffer_scale = (bw / max(wnd.size[0], 1), bh / max(wnd.size[1], 1))
                 wnd.use()
                 app.frame(wnd.fbo)
                 n += 1
@@ -204,9 +206,9 @@ def run_editor(path: Optional[str] = None, *, frames: Optional[int] = None,
             print(f"first frame {first_frame:.3f} s after run_editor (wall clock {time.time() - time.perf_counter() + t0 + first_frame:.3f}); "
                   f"{n} frames", file=sys.stderr)
     finally:
-        if state.quit_requested or scripted:
-            pass
-        app.state.jobs.wait(0.1)
+        for job in app.state.jobs.jobs:
+            job.cancel()                 # jobs stop between steps and leave nothing partial
+        app.state.jobs.wait(5.0)
         app.shutdown()
         wnd.destroy()
     return 0

@@ -230,6 +230,19 @@ def scenario_gizmo_drag(app, out):
     names = [s.primitive.name for s in st.scene.shapes]
     yield from drag(io, centre(app, "outliner.row0"), centre(app, "outliner.row2"), steps=8)
     r["order_before"], r["order_after"] = names, [s.primitive.name for s in st.scene.shapes]
+    # no zenity/kdialog: Ctrl+O asks in-window; type a path, Enter opens it (after the guard)
+    app.dialogs.native = False
+    st.saved_position = st.history.position()          # nothing unsaved: no guard question
+    yield from key(io, imgui.Key.o, ctrl=True)
+    yield from frames(2)
+    r["prompt_open"] = app.dialogs.prompt is not None
+    yield from key(io, imgui.Key.a, ctrl=True)          # select the suggested folder ...
+    for ch in str(ROOT / "examples" / "csg_union.csv"):  # ... and type over it
+        io.add_input_character(ord(ch))
+    yield from frames(2)
+    yield from key(io, imgui.Key.enter)
+    yield from frames(2)
+    r["opened_by_prompt"] = st.path.name if st.path else None
     save(out, r)
 
 
@@ -300,6 +313,7 @@ def test_gizmo_drag_moves_shape_not_camera(display, tmp_path):
     assert r["gizmo_after_e"] == "rotate" and r["gizmo_after_w"] == "translate"
     before = r["order_before"]
     assert r["order_after"] == [before[1], before[2], before[0]]
+    assert r["prompt_open"] and r["opened_by_prompt"] == "csg_union.csv"
 
 
 def _red(img, rect):
