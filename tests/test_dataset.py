@@ -196,3 +196,26 @@ def test_cli_generates_and_reports_bad_options(tmp_path, capsys):
     assert "'size'" in err and not (tmp_path / "d").exists()
     assert main(["dataset", "--out", str(tmp_path / "e"), "--shapes", "999"]) == 2
     assert "unknown shape index 999" in capsys.readouterr().err
+
+
+def test_scissor_changes_no_pixel_and_tile_position_hardly_any(renderer):
+    o = small(size=12, max_shapes=4, blend_range=(0.0, 0.5), vary_camera=True)
+    scenes = [sample_scene(o, k) for k in range(12)]
+    key = program_key(o)
+    cut = BatchRenderer(renderer).render(scenes, *RES, key)[0]
+    whole = BatchRenderer(renderer, scissor=False).render(scenes, *RES, key)[0]
+    moved = BatchRenderer(renderer).render(scenes, *RES, key, tiles=list(range(40, 52)))[0]
+    assert np.array_equal(cut, whole)
+    assert len({im.tobytes() for im in cut}) == 12          # twelve different pictures
+    # elsewhere in the atlas, interpolated ray directions can differ in the last bits: a level
+    # or two on a few pixels. That is why generate pins image k to tile k % tiles.
+    diff = np.abs(cut.astype(int) - moved)
+    assert diff.max() <= 3 and (diff.max(-1) > 0).mean() < 0.05
+
+
+def test_preview_matches_the_written_images(dataset):
+    from sdfcore.dataset import preview_images
+    out, _ = dataset
+    ims = preview_images(small(), count=4, start=3)
+    for j, im in enumerate(ims):
+        assert np.array_equal(im, load_png(out / "images" / image_name(3 + j)))

@@ -127,9 +127,10 @@ def atlas_grid(width: int, height: int) -> tuple[int, int]:
 class BatchRenderer:
     """Renders lists of scenes into (B, H, W, 3) uint8 arrays through tile atlases."""
 
-    def __init__(self, renderer=None, scissor: bool = True):
+    def __init__(self, renderer=None, scissor: bool = True, per_count: bool = False):
         from ..render import default_renderer
         self.scissor = scissor          # False shades whole tiles (same pixels, slower)
+        self.per_count = per_count      # False: one program of key.slots slots for every image
         self.renderer = renderer or default_renderer()
         self.ctx = self.renderer.ctx
         self._programs: dict[SlotProgramKey, object] = {}
@@ -180,27 +181,25 @@ class BatchRenderer:
             raise ValueError(f"need one tile index in 0..{per_atlas - 1} per scene")
         out = np.empty((n, height, width, 3), np.uint8)
         ids = np.zeros((n, height, width), np.uint8) if masks else None
-        prog = self.program(key)
-        vao = self.renderer._vao(prog)
-        prog["Shapes"].binding = 0
         stride = -(-key.slots * FLOATS_PER_SLOT * 4 // self._align) * self._align
         start = 0
         while start < n:
             end = start + 1
             while end < n and tiles[end] > tiles[end - 1]:
                 end += 1
-            self._pass(scenes[start:end], tiles[start:end], width, height, cols, key, prog, vao,
+            self._pass(scenes[start:end], tiles[start:end], width, height, cols, key,
                        stride, out[start:end], ids[start:end] if masks else None)
             start = end
         return out, ids
 
-    def _sky(self, prog, vao, scene: Scene, width: int, height: int) -> np.ndarray:
+    def _sky(self, pkey: SlotProgramKey, scene: Scene, width: int, height: int) -> np.ndarray:
         """The background a missed ray shows, (H, W, 3) top row first: it depends only on the
         pixel and the sky colours, so it is drawn once (by this program, zero shapes)."""
         st = scene.settings
-        key = (width, height, tuple(st.sky_bottom), tuple(st.sky_top))
+        key = (pkey, width, height, tuple(st.sky_bottom), tuple(st.sky_top))
         sky = self._skies.get(key)
         if sky is None:
+            prog, vao = self._program_for(pkey)
             fbo = self._framebuffer(width, height, False, tag="sky")[0]
             fbo.use()
             fbo.scissor = None
@@ -217,28 +216,43 @@ class BatchRenderer:
             sky = self._skies[key] = np.ascontiguousarray(rgba[::-1, :, :3])
         return sky
 
-    def _pass(self, scenes, tiles, width, height, cols, key, prog, vao, stride, out, ids):
+    def scene_key(self, key: SlotProgramKey, scene: Scene) -> SlotProgramKey:
+        """The program that draws `scene`. With per_count, the family's types and operations
+        sized to the scene's shape count (a function of the scene alone, so an image always
+        comes from the same program); measured no faster on llvmpipe here, hence off."""
+        if not self.per_count:
+            return key
+        return SlotProgramKey(key.types, key.ops, max(1, len(scene.visible_shapes())))
+
+    def _program_for(self, key: SlotProgramKey):
+        prog = self.program(key)
+        prog["Shapes"].binding = 0
+        return prog, self.renderer._vao(prog)
+
+    def _pass(self, scenes, tiles, width, height, cols, key, stride, out, ids):
         # Only the screen rectangle that can show a surface is shaded (a scissor per tile); the
         # rest of the tile is sky, copied from the program's own sky. The shaded pixels are the
         # ones a full draw computes, so the picture is the same, for a fraction of the cost.
         rows = atlas_grid(width, height)[1]
         rects = [screen_rect(sc, width, height) if self.scissor else (0, 0, width, height)
                  for sc in scenes]
-        skies = [self._sky(prog, vao, sc, width, height) for sc in scenes]
+        keys = [self.scene_key(key, sc) for sc in scenes]
+        skies = [self._sky(k, sc, width, height) for k, sc in zip(keys, scenes)]
         fbo, colour, data = self._framebuffer(cols * width, rows * height, ids is not None)
         fbo.use()
         blob = np.zeros((len(scenes), stride // 4), np.float32)
-        for j, sc in enumerate(scenes):
-            blob[j, :key.slots * FLOATS_PER_SLOT] = pack_slots(sc, key).ravel()
+        for j, (sc, k) in enumerate(zip(scenes, keys)):
+            blob[j, :k.slots * FLOATS_PER_SLOT] = pack_slots(sc, k).ravel()
         ubo = self.ctx.buffer(blob.tobytes())
         try:
-            for j, (sc, t, rect) in enumerate(zip(scenes, tiles, rects)):
+            for j, (sc, t, rect, k) in enumerate(zip(scenes, tiles, rects, keys)):
                 if rect is None:
                     continue
                 x, y = (t % cols) * width, (t // cols) * height
+                prog, vao = self._program_for(k)
                 self.renderer.set_uniforms(prog, sc, width, height)
                 prog["u_count"].value = len(sc.visible_shapes())
-                ubo.bind_to_uniform_block(0, offset=j * stride, size=stride)
+                ubo.bind_to_uniform_block(0, offset=j * stride, size=k.slots * FLOATS_PER_SLOT * 4)
                 fbo.viewport = (x, y, width, height)
                 fbo.scissor = (x + rect[0], y + rect[1], rect[2], rect[3])
                 vao.render(vertices=3)
