@@ -4,9 +4,11 @@
 
 For each scene and resolution: our mesher (band + marching cubes + colours and normals), and the
 dense baseline (every grid sample through the same torch evaluator, one scikit-image
-marching_cubes on the whole volume). Both meshes are scored against the same true-surface
-samples: Hausdorff and Chamfer-L1 against the analytic SDF. Peak memory is the process's peak
-resident size above its size before the case, sampled every 2 ms (torch's buffers included).
+marching_cubes on the whole volume; no colours or normals). Both meshes are scored against the
+same true-surface samples: Hausdorff and Chamfer-L1 against the analytic SDF. Peak memory is the process's peak
+resident size above its size before the case, sampled every 5 ms (torch's buffers included).
+"speedup" is dense CPU time over ours; CPU time (process_time) is shown beside wall time because
+this 2-core machine is shared, and wall time there mostly measures the other jobs.
 The anchor: fogleman/sdf takes 2.8-5.3 s for 2^24 samples (~256^3) of its README scene on a
 2-core CPU, as an unwelded soup.
 """
@@ -72,7 +74,7 @@ class PeakRSS:
     def _watch(self):
         while not self.stop.is_set():
             self.peak = max(self.peak, self._rss())
-            time.sleep(0.002)
+            time.sleep(0.005)
 
     def __exit__(self, *exc):
         self.stop.set()
@@ -84,9 +86,12 @@ class PeakRSS:
 def ours(scene, resolution, **options):
     from sdfcore.mesh.api import build
     with PeakRSS() as mem:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         mesh, report = build(scene, resolution=resolution, measure=False, **options)
         seconds = time.perf_counter() - t
+    report["cpu_s"] = time.process_time() - c
+    from sdfcore.mesh.quality import topology
+    report.update(topology(np.asarray(mesh.vertices), np.asarray(mesh.faces)))   # untimed
     return np.asarray(mesh.vertices), np.asarray(mesh.faces), seconds, mem.mb, report
 
 
@@ -97,7 +102,7 @@ def dense(scene, resolution):
     from sdfcore.mesh.grid import make_grid
     from sdfcore.mesh.extract import weld
     with PeakRSS() as mem:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         field = SceneField(scene)
         grid = make_grid(scene, resolution=resolution, block=16)
         n = grid.cells + 1
@@ -111,8 +116,9 @@ def dense(scene, resolution):
                 volume[i] = field.distance(pts).reshape(int(n[1]), int(n[2]))
         v, f, _, _ = marching_cubes(volume, 0.0, gradient_direction="descent")
         seconds = time.perf_counter() - t
+    cpu = time.process_time() - c
     del volume
-    return grid.lo + v.astype(float) * grid.voxel, f.astype(np.int64), seconds, mem.mb, grid
+    return grid.lo + v.astype(float) * grid.voxel, f.astype(np.int64), (seconds, cpu), mem.mb, grid
 
 
 def score(scene, resolution, meshes):
@@ -157,7 +163,7 @@ def main(argv=None) -> int:
     all_scenes = scenes()
     ours(all_scenes["sphere"], 32)           # warm up imports and torch kernels
     rows = []
-    header = (f"{'scene':8s} {'res':>4s} {'method':7s} {'time s':>7s} {'peak MB':>8s} "
+    header = (f"{'scene':8s} {'res':>4s} {'method':7s} {'time s':>7s} {'cpu s':>6s} {'peak MB':>8s} "
               f"{'samples':>10s} {'tris':>8s} {'weld':>5s} {'H vox':>6s} {'Hausdorff':>9s} "
               f"{'Chamfer':>9s} {'speedup':>7s}")
     print(header)
@@ -169,30 +175,33 @@ def main(argv=None) -> int:
             meshes = [(v, f)]
             base = None
             if res <= dense_max[name]:
-                dv, df, t_dense, mb_dense, _ = dense(scene, res)
+                dv, df, (t_dense, c_dense), mb_dense, _ = dense(scene, res)
                 meshes.append((dv, df))
-                base = (t_dense, mb_dense, len(df))
+                base = (t_dense, mb_dense, len(df), c_dense)
             scores, grid = score(scene, res, meshes)
-            entries = [("band", t_ours, mb_ours, rep["samples_evaluated"], len(f),
+            entries = [("band", t_ours, rep["cpu_s"], mb_ours, rep["samples_evaluated"], len(f),
                         rep["watertight"], scores[0])]
             if base:
-                entries.append(("dense", base[0], base[1], grid.dense_samples(), base[2],
-                                None, scores[1]))
-            for method, t, mb, samples, tris, welded, s in entries:
-                speed = f"{base[0] / t:6.1f}x" if base and method == "band" else ""
-                print(f"{name:8s} {res:4d} {method:7s} {t:7.3f} {mb:8.0f} {samples:10d} "
+                entries.append(("dense", base[0], base[3], base[1], grid.dense_samples(),
+                                base[2], None, scores[1]))
+            for method, t, cpu, mb, samples, tris, welded, s in entries:
+                speed = f"{base[3] / cpu:6.1f}x" if base and method == "band" else ""
+                print(f"{name:8s} {res:4d} {method:7s} {t:7.3f} {cpu:6.2f} {mb:8.0f} {samples:10d} "
                       f"{tris:8d} {'yes' if welded else ('-' if welded is None else 'NO'):>5s} "
                       f"{s['hausdorff_voxels']:6.2f} {s['hausdorff']:9.2e} "
                       f"{s['chamfer_l1']:9.2e} {speed:>7s}", flush=True)
-                rows.append(dict(scene=name, res=res, method=method, time=t, mb=mb, tris=tris,
+                rows.append(dict(scene=name, res=res, method=method, time=t, cpu=cpu, mb=mb,
+                                 tris=tris,
                                  hausdorff=s["hausdorff"], chamfer=s["chamfer_l1"],
                                  hvox=s["hausdorff_voxels"]))
     print()
     for r in rows:
         if r["scene"] == "readme" and r["res"] == 256 and r["method"] == "band":
             print(f"fogleman/sdf README scene at ~256^3 (2^24 samples): 2.8-5.3 s on a 2-core CPU; "
-                  f"ours {r['time']:.3f} s welded = {FOGLEMAN_256[0] / r['time']:.1f}-"
-                  f"{FOGLEMAN_256[1] / r['time']:.1f}x faster, Hausdorff {r['hvox']:.2f} voxels")
+                  f"ours {r['time']:.3f} s wall, {r['cpu']:.3f} s CPU, welded, coloured: "
+                  f"{FOGLEMAN_256[0] / r['cpu']:.1f}-{FOGLEMAN_256[1] / r['cpu']:.1f}x by CPU "
+                  f"time, {FOGLEMAN_256[0] / r['time']:.1f}-{FOGLEMAN_256[1] / r['time']:.1f}x "
+                  f"by wall time on this machine, Hausdorff {r['hvox']:.2f} voxels")
     variants(all_scenes)
     chart(rows, args.chart)
     return 0
@@ -201,7 +210,7 @@ def main(argv=None) -> int:
 def variants(all_scenes):
     """Block size, thread count, culling and sharp mode on one case each."""
     print("\nvariants (bottle and readme at 256):")
-    print(f"{'case':34s} {'time s':>7s} {'tris':>8s} {'shapes/sample':>13s}")
+    print(f"{'case':34s} {'time s':>7s} {'cpu s':>6s} {'tris':>8s} {'shapes/sample':>13s}")
     for label, scene, opts in [
             ("bottle block 8", "bottle", dict(block=8)),
             ("bottle block 16 (default)", "bottle", dict(block=16)),
@@ -212,13 +221,15 @@ def variants(all_scenes):
             ("blend32 no culling", "blend32", dict(cull=False)),
             ("blend32 culling (default)", "blend32", dict())]:
         v, f, t, mb, rep = ours(all_scenes[scene], 256, **opts)
-        print(f"{label:34s} {t:7.3f} {len(f):8d} {rep['shapes_per_sample']:13.2f}", flush=True)
+        print(f"{label:34s} {t:7.3f} {rep['cpu_s']:6.2f} {len(f):8d} "
+              f"{rep['shapes_per_sample']:13.2f}", flush=True)
     print("\nsharp features, readme scene (edge-heavy), marching cubes vs dual contouring:")
     for res in (64, 128):
         for sharp in (False, True):
             v, f, t, mb, rep = ours(all_scenes["readme"], res, sharp=sharp)
             s, _ = score(all_scenes["readme"], res, [(v, f)])
             print(f"  {res:4d} {'dual contouring' if sharp else 'marching cubes':16s} {t:7.3f} s "
+                  f"({rep['cpu_s']:.2f} CPU) "
                   f"{len(f):8d} tris  Hausdorff {s[0]['hausdorff_voxels']:.2f} vox  Chamfer "
                   f"{s[0]['chamfer_l1']:.2e}  watertight {rep['watertight']}", flush=True)
 
@@ -234,7 +245,7 @@ def chart(rows, path):
                            (axes[1], "hausdorff", "Hausdorff (world units)")):
         for scene, colour in colours.items():
             for method, style in (("band", "-o"), ("dense", "--s")):
-                pts = sorted((r["time"], r[key]) for r in rows
+                pts = sorted((r["cpu"], r[key]) for r in rows
                              if r["scene"] == scene and r["method"] == method)
                 if pts:
                     ax.plot(*zip(*pts), style, color=colour, ms=4,
@@ -242,7 +253,7 @@ def chart(rows, path):
         ax.axvspan(*FOGLEMAN_256, color="0.85", label="fogleman/sdf 256³ (readme)")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("time to mesh (s), 64-512 cells")
+        ax.set_xlabel("CPU time to mesh (s), 64-512 cells")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=7, ncol=2)

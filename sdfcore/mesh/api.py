@@ -45,7 +45,8 @@ def _decimate(vertices, faces, budget: int):
 def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=False,
           bounds=None, measure=True, progress=None, cancel=None, block=BLOCK, cull=True,
           threads=1, samples=QUALITY_SAMPLES):
-    """(trimesh mesh, report dict). The steps and their timings are in the report."""
+    """(trimesh mesh, report dict). The steps and their timings are in the report; with
+    measure=False the report has counts and timings only (no topology, no distances)."""
     t_start = time.perf_counter()
     times = {}
     if triangles is not None and int(triangles) < 4:
@@ -101,10 +102,11 @@ def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=Fa
         normals = grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-12)
         mesh = to_trimesh(vertices, faces, normals, colours)
         times["attributes"] = time.perf_counter() - t
-        t = time.perf_counter()
-        report.update(quality.topology(vertices, faces))
-        times["topology"] = time.perf_counter() - t
+        report.update(vertices=int(len(vertices)), triangles=int(len(faces)))
         if measure:
+            t = time.perf_counter()
+            report.update(quality.topology(vertices, faces))
+            times["topology"] = time.perf_counter() - t
             _stage(progress, cancel, 0.85, "measuring against the SDF")
             t = time.perf_counter()
             report.update(quality.measure(field, vertices, faces, truth, grid.voxel, samples))

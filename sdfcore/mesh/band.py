@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..jobs import check
-from .field import SceneField
+from .field import Plan, SceneField
 from .grid import Grid
 
 FINEST = 2             # bench/mesh.py: testing single voxels costs more samples than it saves
@@ -106,6 +106,15 @@ def build_band(field: SceneField, grid: Grid, progress=None, cancel=None, cull: 
         s //= 2
         owner = np.repeat(owner, 8)
         local = (local[:, None, :] + _CHILDREN[None] * s).reshape(-1, 3)
+    # blocks whose sub-cells were all dropped hold no surface: drop them before the big arrays
+    used = np.zeros(m, bool)
+    used[owner] = True
+    keep_blocks = np.flatnonzero(used)
+    remap = np.full(m, -1, np.int64)
+    remap[keep_blocks] = np.arange(len(keep_blocks))
+    blocks, block_lo, painted = blocks[keep_blocks], block_lo[keep_blocks], painted[keep_blocks]
+    owner, m = remap[owner], len(keep_blocks)
+    plan = Plan(plan.group_of_box[keep_blocks], plan.folds)
     if s > 1:                           # every voxel of a kept cell counts as kept
         painted = painted.repeat(s, 1).repeat(s, 2).repeat(s, 3)
         sub = np.stack(np.meshgrid(*[np.arange(s)] * 3, indexing="ij"), -1).reshape(-1, 3)
@@ -132,5 +141,5 @@ def build_band(field: SceneField, grid: Grid, progress=None, cancel=None, cull: 
     active = np.zeros(m, bool)
     active[owner] = True
     return Band(grid=grid, blocks=blocks, values=values, active=active,
-                voxels=blocks[owner] * b + local, samples=samples,
+                voxels=(blocks[owner] * b + local).astype(np.int32), samples=samples,
                 mean_shapes=plan.mean_shapes())
