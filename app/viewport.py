@@ -35,10 +35,12 @@ bool isSelected(vec2 uv) {
 void main() {
     vec3 c = texture(u_colour, v_uv).rgb;
     bool inside = isSelected(v_uv);
+    // eight taps, two pixels out: a 2-3 pixel outline for a third of a 5x5 kernel's cost
+    const vec2 taps[8] = vec2[8](vec2(2, 0), vec2(-2, 0), vec2(0, 2), vec2(0, -2),
+                                 vec2(1, 1), vec2(-1, 1), vec2(1, -1), vec2(-1, -1));
     bool edge = false;
-    for (int i = -2; i <= 2; i++)
-        for (int j = -2; j <= 2; j++)
-            if (isSelected(v_uv + vec2(i, j) * u_texel) != inside) edge = true;
+    for (int i = 0; i < 8; i++)
+        if (isSelected(v_uv + taps[i] * u_texel) != inside) edge = true;
     if (edge) c = mix(c, vec3(1.0, 0.62, 0.15), 0.85);
     f_colour = vec4(c, 1.0);
 }
@@ -70,7 +72,8 @@ class Viewport:
         self.error: Optional[str] = None
         self.drawn_scene: Optional[Scene] = None
         self.pixel_cost = None              # seconds per pixel, measured (for the adaptive scale)
-        self.display = None                 # what the editor shows: colour + selection outline
+        self.display = None                 # colour + selection outline
+        self.shown = None                   # what the editor shows: display or colour
         self._display_fbo = None
         self._outline = None
 
@@ -133,13 +136,17 @@ class Viewport:
             return False
         w, h = max(1, round(width * scale)), max(1, round(height * scale))
         self._ensure(w, h)
-        shown = Scene(shapes=scene.shapes, camera=camera, light=scene.light,
+        view_scene = Scene(shapes=scene.shapes, camera=camera, light=scene.light,
                       settings=scene.settings, name=scene.name)
         t0 = time.perf_counter()
         self.fbo.clear(0.0, 0.0, 0.0, 1.0)
-        self.drawn_scene = self.renderer.draw(shown, self.fbo, w, h)
+        self.drawn_scene = self.renderer.draw(view_scene, self.fbo, w, h)
         visible = [i for i, s in enumerate(scene.shapes) if s.visible]
-        self._composite(visible.index(selected) if selected in visible else None)
+        if selected in visible:
+            self._composite(visible.index(selected))
+            self.shown = self.display
+        else:
+            self.shown = self.colour         # nothing to outline: show the render as it is
         self.ctx.finish()                   # honest timing, and the image is ready to show
         seconds = time.perf_counter() - t0
         self.error = self.renderer.error
@@ -176,7 +183,7 @@ class Viewport:
 
     def read_colour(self) -> np.ndarray:
         w, h = self._tex_size
-        rgb = np.frombuffer(self.display.read(), np.uint8).reshape(h, w, 4)[::-1, :, :3]
+        rgb = np.frombuffer(self.shown.read(), np.uint8).reshape(h, w, 4)[::-1, :, :3]
         return np.ascontiguousarray(rgb)
 
     def release(self) -> None:
@@ -187,5 +194,5 @@ class Viewport:
             for obj in reversed(self._outline):
                 obj.release()
             self._outline = None
-        self.fbo = self.colour = self.data = self._display_fbo = self.display = None
+        self.fbo = self.colour = self.data = self._display_fbo = self.display = self.shown = None
         self._tex_size = (0, 0)

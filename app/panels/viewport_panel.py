@@ -75,7 +75,7 @@ def draw(state, app, rect) -> None:
                  selected=state.selection):
         app.viewport_times.append(vp.stats.seconds)
         vp.depth = None
-    tex_id = app.ui.register_texture(vp.display)
+    tex_id = app.ui.register_texture(vp.shown)
     imgui.image(imgui.ImTextureRef(tex_id), (w, h), (0, 1), (1, 0))
     nav.hovered = imgui.is_item_hovered()
     dl = imgui.get_window_draw_list()
