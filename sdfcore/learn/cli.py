@@ -1,0 +1,94 @@
+"""`sdfnet train`, `sdfnet predict`, `sdfnet bench accuracy`: thin wrappers over sdfcore.learn."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("train", help="train the image-to-scene CNN (resumable)")
+    p.add_argument("--config", help="JSON file of TrainConfig fields (others keep defaults)")
+    p.add_argument("--out", default="runs/train", help="run folder (data, checkpoint, curves)")
+    p.add_argument("--weights", help="where to write the final safetensors "
+                   "(default: OUT/sdfnet_cnn.safetensors)")
+    p.add_argument("--seed", type=int, help="training seed (overrides the config)")
+    p.add_argument("--steps", type=int, help="optimiser steps (overrides the config)")
+    p.add_argument("--images", type=int, help="training images (overrides the config)")
+    p.add_argument("--no-resume", action="store_true", help="start over even if OUT has a checkpoint")
+    p.set_defaults(func=_train)
+
+    p = sub.add_parser("predict", help="image -> scene CSV (CNN, optional refinement)")
+    p.add_argument("image")
+    p.add_argument("-o", "--output", required=True, help="scene CSV to write")
+    p.add_argument("--refine", type=float, default=0.0, metavar="SECONDS",
+                   help="refine against the image for this many seconds (default 0)")
+    p.add_argument("--max-shapes", type=int, default=None, help="keep at most K shapes")
+    p.add_argument("--weights", help="safetensors file (default: the shipped model)")
+    p.add_argument("--json", action="store_true", help="print the info as JSON")
+    p.set_defaults(func=_predict)
+
+    p = sub.add_parser("bench", help="benchmarks of the learned model")
+    bsub = p.add_subparsers(dest="bench_action", metavar="ACTION")
+    a = bsub.add_parser("accuracy", help="accuracy and time per stratum; table + chart")
+    a.add_argument("--per-stratum", type=int, default=60, help="scenes per stratum")
+    a.add_argument("--strata", default="all", help="comma-separated strata names or 'all'")
+    a.add_argument("--budgets", default="0.5,2", help="refinement budgets in seconds")
+    a.add_argument("--refine-scenes", type=int, default=12,
+                   help="scenes per stratum that are refined / optimised (time-bound)")
+    a.add_argument("--nerf-scenes", type=int, default=3, help="scenes for the NeRF baseline (0: skip)")
+    a.add_argument("--out", default="docs", help="folder for accuracy.md, accuracy_chart.png, JSON")
+    a.add_argument("--weights", help="safetensors file (default: the shipped model)")
+    a.set_defaults(func=_bench_accuracy)
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+
+
+def _train(args) -> int:
+    from ..jobs import TextProgress
+    from .train import TrainConfig, load_config, train
+    cfg = load_config(args.config) if args.config else TrainConfig()
+    for name, value in (("seed", args.seed), ("steps", args.steps), ("train_images", args.images)):
+        if value is not None:
+            setattr(cfg, name, value)
+    res = train(cfg, args.out, weights_path=args.weights, progress=TextProgress("train"),
+                resume=not args.no_resume)
+    print(f"weights: {res['weights']}  steps: {res['steps']}  validation loss: "
+          f"{res['val_loss']:.4f}  time: {res['seconds']:.0f} s  curves: {Path(args.out) / 'losses.png'}")
+    return 0
+
+
+def _predict(args) -> int:
+    from ..csvio import write_scene
+    from ..jobs import TextProgress
+    from .image_input import ImageInputError
+    from .predict import predict_image
+    try:
+        scene, info = predict_image(args.image, refine_seconds=args.refine,
+                                    max_shapes=args.max_shapes, progress=TextProgress("predict"),
+                                    weights=args.weights)
+    except ImageInputError as e:
+        print(f"sdfnet predict: {e}", file=sys.stderr)
+        return 2
+    if not scene.shapes:
+        print(f"sdfnet predict: {info['message']}", file=sys.stderr)
+        return 2
+    write_scene(args.output, scene, filename=Path(args.image).name)
+    if args.json:
+        print(json.dumps({k: v for k, v in info.items() if k in
+                          ("confidence", "low_confidence", "message", "shapes", "timings",
+                           "segmentation", "refined")}, indent=1, default=str))
+    else:
+        print(f"{args.output}: {len(scene.shapes)} shapes, confidence {info['confidence']:.2f}. "
+              f"{info['message']}")
+    return 0
+
+
+def _bench_accuracy(args) -> int:
+    from ..jobs import TextProgress
+    from .bench import run_accuracy_bench
+    budgets = [float(b) for b in args.budgets.split(",") if b.strip()]
+    strata = None if args.strata == "all" else [s.strip() for s in args.strata.split(",")]
+    run_accuracy_bench(per_stratum=args.per_stratum, strata=strata, budgets=budgets,
+                       refine_scenes=args.refine_scenes, nerf_scenes=args.nerf_scenes,
+                       out_dir=args.out, weights=args.weights, progress=TextProgress("bench"))
+    return 0

@@ -1,0 +1,79 @@
+"""CNN outputs -> scenes (existence threshold, slot order, first shape a union) and silhouettes."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..scene import Op, Scene
+
+EXIST_THRESHOLD = 0.5
+
+
+def dataset_look(scene: Scene) -> Scene:
+    """The light, camera and marching settings the training images were rendered with."""
+    from ..dataset import DatasetOptions
+    from ..dataset.sampling import finish_scene
+    return finish_scene(scene, DatasetOptions(seed=0))
+
+
+def decode_fields(fields: dict, types, b: int = 0, max_shapes: int | None = None,
+                  threshold: float = EXIST_THRESHOLD) -> tuple[Scene, list[dict]]:
+    """Image b's scene and, per kept shape, its probabilities (existence, type, op)."""
+    from .encoding import OPS, slot_to_shape
+    ex = 1 / (1 + np.exp(-fields["exist"][b].detach().numpy()))
+    type_p = fields["type"][b].detach().softmax(-1).numpy()
+    op_p = fields["op"][b].detach().softmax(-1).numpy()
+    keep = [k for k in np.argsort(-ex) if ex[k] >= threshold] or [int(np.argmax(ex))]
+    if max_shapes is not None:
+        keep = keep[:max(1, int(max_shapes))]
+    order = fields["order"][b].detach().numpy()
+    keep = sorted(keep, key=lambda k: order[k])
+    shapes, info = [], []
+    for j, k in enumerate(keep):
+        t, o = int(np.argmax(type_p[k])), int(np.argmax(op_p[k]))
+        if j == 0:
+            o = OPS.index(Op.UNION)      # a leading intersect or subtract would leave nothing
+        shapes.append(slot_to_shape(types, t, o, fields["pos"][b, k].detach().numpy(),
+                                    fields["rot"][b, k].detach().numpy(),
+                                    fields["dims"][b, k].detach().numpy(),
+                                    fields["rgb"][b, k].detach().numpy(),
+                                    float(fields["blend"][b, k])))
+        info.append({"slot": int(k), "exist": float(ex[k]), "type": types[t],
+                     "type_prob": float(type_p[k, t]), "op_prob": float(op_p[k, o]),
+                     "type_probs": type_p[k].tolist(), "op_probs": op_p[k].tolist()})
+    return dataset_look(Scene(shapes=shapes)), info
+
+
+def silhouettes(scenes: list[Scene], width: int, height: int) -> np.ndarray:
+    """Masks (N, H, W) bool of scenes rendered through one slot program for all types."""
+    from .. import primitives as prims
+    from ..dataset.batch_render import SlotProgramKey, render_batch
+    if not scenes:
+        return np.zeros((0, height, width), bool)
+    types = sorted(set(prims.DATASET_SHAPES) | {s.index for sc in scenes for s in sc.shapes})
+    slots = max([8] + [len(sc.shapes) for sc in scenes])
+    key = SlotProgramKey(tuple(types), (0, 1, 2), slots)
+    out = []
+    for start in range(0, len(scenes), 64):
+        _, ids = render_batch(scenes[start:start + 64], (width, height), masks=True, key=key)
+        out.append(ids > 0)
+    return np.concatenate(out)
+
+
+def renders(scenes: list[Scene], width: int, height: int):
+    """(colour uint8 (N, H, W, 3), masks) through the same all-types slot program."""
+    from .. import primitives as prims
+    from ..dataset.batch_render import SlotProgramKey, render_batch
+    types = sorted(set(prims.DATASET_SHAPES) | {s.index for sc in scenes for s in sc.shapes})
+    slots = max([8] + [len(sc.shapes) for sc in scenes])
+    key = SlotProgramKey(tuple(types), (0, 1, 2), slots)
+    cols, masks = [], []
+    for start in range(0, len(scenes), 64):
+        img, ids = render_batch(scenes[start:start + 64], (width, height), masks=True, key=key)
+        cols.append(img)
+        masks.append(ids > 0)
+    return np.concatenate(cols), np.concatenate(masks)
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    union = np.logical_or(a, b).sum()
+    return float(np.logical_and(a, b).sum() / union) if union else 1.0

@@ -1,0 +1,50 @@
+"""Weights on disk: safetensors with the model config (and how they were made) as metadata."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+WEIGHTS_DIR = Path(__file__).parent / "weights"
+DEFAULT_WEIGHTS = WEIGHTS_DIR / "sdfnet_cnn.safetensors"
+
+
+def save_model(model, path, extra: dict | None = None) -> None:
+    from safetensors.torch import save_file
+    from ..io_utils import atomic_path
+    cfg = model.cfg
+    meta = {"config": json.dumps({"types": list(cfg.types), "slots": cfg.slots, "width": cfg.width,
+                                  "hidden": cfg.hidden, "input_size": cfg.input_size})}
+    for k, v in (extra or {}).items():
+        meta[k] = v if isinstance(v, str) else json.dumps(v)
+    state = {k: v.detach().contiguous().clone() for k, v in model.state_dict().items()}
+    with atomic_path(path) as tmp:
+        save_file(state, str(tmp), metadata=meta)
+
+
+_CACHE: dict = {}
+
+
+def load_model(path=None):
+    """(model in eval mode, metadata dict); cached per path. Clear error when missing/corrupt."""
+    from safetensors import safe_open
+    from safetensors.torch import load_file
+    from .cnn import ModelConfig, SlotCNN
+    path = Path(path or DEFAULT_WEIGHTS)
+    key = (str(path), path.stat().st_mtime if path.exists() else 0)
+    if key in _CACHE:
+        return _CACHE[key]
+    if not path.exists():
+        raise FileNotFoundError(f"model weights {path} not found; train with `sdfnet train`")
+    try:
+        with safe_open(str(path), "pt") as f:
+            meta = dict(f.metadata() or {})
+        cfg = json.loads(meta["config"])
+        model = SlotCNN(ModelConfig(types=tuple(cfg["types"]), slots=cfg["slots"],
+                                    width=cfg["width"], hidden=cfg["hidden"],
+                                    input_size=cfg["input_size"]))
+        model.load_state_dict(load_file(str(path)))
+    except (KeyError, ValueError, RuntimeError, OSError) as e:
+        raise ValueError(f"model weights {path} are unreadable or do not match the model: {e}") from e
+    model.eval()
+    _CACHE[key] = (model, meta)
+    return model, meta

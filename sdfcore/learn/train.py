@@ -1,0 +1,209 @@
+"""`sdfnet train`: data from the dataset generator, Hungarian set loss, Adam, resumable.
+
+A run writes into its output folder: ``data.npz`` (the framed training set, reused on resume),
+``checkpoint.pt`` (model + optimiser + step, every ``checkpoint_every`` steps), ``losses.json``
+and ``losses.png`` (the curves), and the final weights (safetensors, config as metadata).
+"""
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class TrainConfig:
+    seed: int = 1
+    data_seed: int = 1000
+    train_images: int = 8000
+    val_images: int = 256
+    max_shapes: int = 4
+    operations: tuple[int, ...] = (0, 1, 2)
+    lighting: str = "original"
+    steps: int = 3000
+    batch: int = 64
+    lr: float = 1e-3
+    slots: int = 8
+    width: int = 16
+    hidden: int = 512
+    input_size: int = 64
+    threads: int = 2
+    checkpoint_every: int = 200
+    noise_prob: float = 0.3
+    log_every: int = 25
+    extra: dict = field(default_factory=dict)
+
+    def dataset_options(self, seed: int):
+        from ..dataset import DatasetOptions
+        return DatasetOptions(seed=seed, max_shapes=self.max_shapes,
+                              operations=tuple(self.operations), lighting=self.lighting)
+
+
+def load_config(path) -> TrainConfig:
+    data = json.loads(Path(path).read_text())
+    known = set(TrainConfig.__dataclass_fields__)
+    unknown = set(data) - known
+    if unknown:
+        raise ValueError(f"{path}: unknown train config keys {sorted(unknown)}; known {sorted(known)}")
+    if "operations" in data:
+        data["operations"] = tuple(data["operations"])
+    return TrainConfig(**data)
+
+
+def targets_for(scenes, types):
+    from .encoding import scene_targets
+    from .losses import pack_targets
+    return [pack_targets(scene_targets(s, types)) for s in scenes]
+
+
+def _load_or_make_data(cfg: TrainConfig, out: Path, progress, cancel):
+    path = out / "data.npz"
+    opts = cfg.dataset_options(cfg.data_seed)
+    if path.exists():
+        z = np.load(path, allow_pickle=False)
+        if z["options"].item() == json.dumps(opts.to_dict(), sort_keys=True) and \
+                len(z["crops"]) == cfg.train_images + cfg.val_images:
+            from ..dataset import sample_scene
+            scenes = [sample_scene(opts.replace(size=int(z["indices"].max()) + 1), int(k))
+                      for k in z["indices"]]
+            return z["crops"], z["descriptors"], scenes
+    from .data import make_set
+    s = make_set(opts, cfg.train_images + cfg.val_images, progress=progress, cancel=cancel)
+    np.savez(path, crops=s["crops"], descriptors=s["descriptors"], indices=s["indices"],
+             options=np.array(json.dumps(opts.to_dict(), sort_keys=True)))
+    return s["crops"], s["descriptors"], s["scenes"]
+
+
+def batch_tensors(crops, descs, idx, rng=None, noise_prob=0.0, size=64):
+    import torch
+    import torch.nn.functional as F
+    x = torch.from_numpy(crops[idx]).permute(0, 3, 1, 2).float() / 255.0
+    if x.shape[-1] != size:
+        x = F.interpolate(x, size=(size, size), mode="area")
+    if rng is not None and noise_prob > 0:
+        noisy = torch.from_numpy(rng.random(len(idx)) < noise_prob)
+        sigma = torch.from_numpy(rng.uniform(0.0, 0.06, len(idx))).float()
+        x = torch.where(noisy[:, None, None, None],
+                        (x + torch.randn_like(x) * sigma[:, None, None, None]).clamp(0, 1), x)
+    return x, torch.from_numpy(descs[idx]).float()
+
+
+def evaluate_loss(model, crops, descs, targets, idx, types):
+    import torch
+    from .losses import set_loss
+    model.eval()
+    totals = []
+    with torch.no_grad():
+        for s in range(0, len(idx), 128):
+            part = idx[s:s + 128]
+            x, d = batch_tensors(crops, descs, part, size=model.cfg.input_size)
+            loss, rep = set_loss(model.split(model(x, d)), [targets[i] for i in part], types)
+            totals.append(rep["total"] * len(part))
+    model.train()
+    return float(np.sum(totals) / len(idx))
+
+
+def plot_losses(history: list[dict], path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from ..io_utils import atomic_path
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    steps = [h["step"] for h in history if "total" in h]
+    for key in ("total", "type", "pos", "rot", "dims", "exist", "rgb", "op"):
+        vals = [h.get(key, np.nan) for h in history if "total" in h]
+        ax[0].plot(steps, vals, label=key, lw=1)
+    ax[0].set_yscale("log")
+    ax[0].set_xlabel("step")
+    ax[0].legend(fontsize=7)
+    ax[0].set_title("training loss parts")
+    val = [(h["step"], h["val"]) for h in history if "val" in h]
+    if val:
+        ax[1].plot(*zip(*val), "o-")
+    ax[1].set_title("validation loss")
+    ax[1].set_xlabel("step")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=90)
+    plt.close(fig)
+
+
+def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=None,
+          resume: bool = True) -> dict:
+    """Train (or resume) and write the weights; returns a summary dict."""
+    import torch
+    from .. import primitives as prims
+    from ..jobs import check, no_progress
+    from .cnn import ModelConfig, SlotCNN
+    from .losses import set_loss
+    progress = progress or no_progress
+    torch.set_num_threads(max(1, min(cfg.threads, 2)))
+    from .model_io import save_model
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(asdict(cfg), indent=1))
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    types = tuple(prims.DATASET_SHAPES)
+    progress(0.0, "rendering training data")
+    crops, descs, scenes = _load_or_make_data(
+        cfg, out, lambda f, m: progress(0.2 * f, m), cancel)
+    targets = targets_for(scenes, types)
+    n_val = cfg.val_images
+    val_idx = np.arange(len(crops) - n_val, len(crops))
+    train_idx = np.arange(len(crops) - n_val)
+    model = SlotCNN(ModelConfig(types=types, slots=cfg.slots, width=cfg.width, hidden=cfg.hidden,
+                                 input_size=cfg.input_size))
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
+    # warm-up then cosine, as a function of the step so a resumed run may extend `steps`
+    warm = max(1, cfg.steps // 20)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: min(1.0, (s + 1) / warm) * (
+        0.05 + 0.95 * 0.5 * (1 + np.cos(np.pi * min(1.0, s / max(cfg.steps, 1))))))
+    step, history = 0, []
+    ckpt = out / "checkpoint.pt"
+    if resume and ckpt.exists():
+        state = torch.load(ckpt, weights_only=False)
+        if state.get("types") == list(types):
+            model.load_state_dict(state["model"])
+            opt.load_state_dict(state["opt"])
+            sched.load_state_dict(state["sched"])
+            step, history = state["step"], state["history"]
+            rng = np.random.default_rng([cfg.seed, step])
+    model.train()
+    t0 = time.time()
+    while step < cfg.steps:
+        check(cancel)
+        idx = rng.choice(train_idx, cfg.batch, replace=False)
+        x, d = batch_tensors(crops, descs, idx, rng, cfg.noise_prob, model.cfg.input_size)
+        loss, rep = set_loss(model.split(model(x, d)), [targets[i] for i in idx], types)
+        opt.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), 5.0)
+        opt.step()
+        sched.step()
+        step += 1
+        if step % cfg.log_every == 0:
+            history.append({"step": step, **rep})
+            progress(0.2 + 0.8 * step / cfg.steps, f"step {step} loss {rep['total']:.3f}")
+        if step % cfg.checkpoint_every == 0 or step == cfg.steps:
+            history.append({"step": step, "val": evaluate_loss(model, crops, descs, targets,
+                                                               val_idx, types)})
+            torch.save({"model": model.state_dict(), "opt": opt.state_dict(),
+                        "sched": sched.state_dict(), "step": step, "history": history,
+                        "types": list(types)}, ckpt)
+            (out / "losses.json").write_text(json.dumps(history))
+            plot_losses(history, out / "losses.png")
+            # usable weights at every checkpoint: a long run can be stopped and still ship
+            save_model(model, weights_path or out / "sdfnet_cnn.safetensors",
+                       {"train_config": asdict(cfg), "step": step, "val_loss": history[-1]["val"]})
+            model.train()
+    model.eval()
+    weights = Path(weights_path) if weights_path else out / "sdfnet_cnn.safetensors"
+    save_model(model, weights, {"train_config": asdict(cfg), "train_seconds": time.time() - t0,
+                                "final_val_loss": history[-1].get("val")})
+    progress(1.0, "done")
+    return {"weights": str(weights), "steps": step, "seconds": time.time() - t0,
+            "val_loss": history[-1].get("val"), "history": history}

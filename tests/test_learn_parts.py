@@ -1,0 +1,121 @@
+"""Encoding, symmetric rotation loss, set loss and a few training steps, refinement."""
+import numpy as np
+import pytest
+import torch
+
+from sdfcore import primitives as prims
+from sdfcore.learn import encoding
+from sdfcore.learn.losses import rotation_loss, symmetry_table
+from sdfcore.scene import euler_matrix
+
+
+def test_euler_round_trip():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        e = rng.uniform(-180, 180, 3)
+        e[0] = rng.uniform(-89, 89)
+        m = euler_matrix(e)
+        assert np.allclose(euler_matrix(encoding.matrix_to_euler(m)), m, atol=1e-9)
+
+
+def test_sixd_round_trip():
+    m = euler_matrix((30.0, -50.0, 120.0))
+    six = np.concatenate([m[:, 0], m[:, 1]]) * 3.0          # scale does not matter
+    assert np.allclose(encoding.sixd_to_matrix_np(six), m, atol=1e-9)
+
+
+def _rot(index, r_pred, r_gt):
+    types = prims.DATASET_SHAPES
+    t = torch.tensor([types.index(index)])
+    return float(rotation_loss(torch.tensor(r_pred, dtype=torch.float32)[None],
+                               torch.tensor(r_gt, dtype=torch.float32)[None], t,
+                               symmetry_table(types))[0])
+
+
+def test_rotation_loss_respects_symmetry():
+    box, cyl, frustum, sphere = (prims.BY_NAME[n].index for n in ("box", "cylinder", "frustum", "sphere"))
+    a = euler_matrix((20.0, 40.0, 10.0))
+    quarter = euler_matrix((90.0, 0.0, 0.0))
+    spin_y = euler_matrix((0.0, 73.0, 0.0))
+    flip = euler_matrix((180.0, 0.0, 0.0))
+    assert _rot(box, a @ quarter, a) == pytest.approx(0.0, abs=1e-5)       # cube group
+    assert _rot(cyl, a @ spin_y, a) == pytest.approx(0.0, abs=1e-5)        # about its axis
+    assert _rot(cyl, a @ flip, a) == pytest.approx(0.0, abs=1e-5)          # end for end
+    assert _rot(frustum, a @ flip, a) == pytest.approx(2.0, abs=1e-4)      # a frustum is not
+    assert _rot(sphere, quarter, a) == 0.0
+    assert _rot(box, a @ euler_matrix((30.0, 0.0, 0.0)), a) > 0.05
+
+
+def test_dims_normalisation_round_trip():
+    for index in prims.DATASET_SHAPES:
+        p = prims.get(index)
+        dims = p.defaults()
+        for s in p.slots:
+            if s.gen:
+                dims[s.index] = 0.3 * s.gen[0] + 0.7 * s.gen[1]
+        n, mask = encoding.normalise_dims(index, dims)
+        assert np.allclose(encoding.denormalise_dims(index, n), dims, atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def small_set(gl_ctx):
+    from sdfcore.dataset import DatasetOptions
+    from sdfcore.learn.data import make_set
+    return make_set(DatasetOptions(seed=424242, max_shapes=3), 32)
+
+
+def test_a_few_training_steps_reduce_the_loss(small_set):
+    from sdfcore.learn.cnn import ModelConfig, SlotCNN
+    from sdfcore.learn.losses import set_loss
+    from sdfcore.learn.train import batch_tensors, targets_for
+    torch.manual_seed(0)
+    types = prims.DATASET_SHAPES
+    model = SlotCNN(ModelConfig(types=types))
+    targets = targets_for(small_set["scenes"], types)
+    idx = np.arange(len(targets))
+    x, d = batch_tensors(small_set["crops"], small_set["descriptors"], idx)
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    losses = []
+    for _ in range(25):
+        loss, _ = set_loss(model.split(model(x, d)), [targets[i] for i in idx], types)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(float(loss))
+    assert losses[-1] < 0.7 * losses[0]
+
+
+def test_train_writes_weights_and_resumes(tmp_path, gl_ctx):
+    from sdfcore.learn.model_io import load_model
+    from sdfcore.learn.train import TrainConfig, train
+    cfg = TrainConfig(train_images=24, val_images=8, steps=3, batch=8, checkpoint_every=3,
+                      log_every=1)
+    res = train(cfg, tmp_path)
+    assert res["steps"] == 3 and (tmp_path / "losses.png").stat().st_size > 1000
+    cfg.steps = 5
+    res2 = train(cfg, tmp_path)               # resumes from the checkpoint at step 3
+    assert res2["steps"] == 5 and len([h for h in res2["history"] if "total" in h]) == 5
+    model, meta = load_model(res2["weights"])
+    assert tuple(model.cfg.types) == prims.DATASET_SHAPES and "train_config" in meta
+
+
+def test_refinement_never_makes_the_fit_worse(small_set):
+    from sdfcore.learn.refine import Target, _tensors, refine_scene
+    from sdfcore.scene import Scene
+    rng = np.random.default_rng(3)
+    for i in range(3):
+        gt = small_set["scenes"][i]
+        start = Scene(shapes=[s.copy(position=tuple(np.add(s.position, rng.normal(0, 0.4, 3))),
+                                     dims=tuple(np.multiply(s.dims, 1.2))) for s in gt.shapes],
+                      camera=gt.camera, light=gt.light, settings=gt.settings)
+        crop = small_set["crops"][i].astype(np.float32) / 255
+        cmask = small_set["crop_masks"][i].astype(np.float32) / 255
+        win = small_set["windows"][i]
+        size = small_set["full"].shape[1:3]
+        target = Target(crop, cmask, win, size, gt.camera, gt.light.direction)
+        before = target.score(_tensors(start))
+        out, rep = refine_scene(start, crop, cmask, win, size, 1.5)
+        after = target.score(_tensors(out))
+        assert after <= before + 1e-6
+        assert rep["start_score"] == pytest.approx(before)
+    assert target.score(_tensors(gt)) < 0.2      # the ground truth itself fits well
