@@ -5,7 +5,9 @@
 Each cell times `generate` end to end (sample, render the tile atlas, encode PNGs in threads,
 write atomically, CSV and manifest) into a fresh temporary folder, after a warm-up that compiles
 the dataset's program; "render" is the tile-atlas draw and readback alone, "full tiles" the
-same without the per-tile scissor (what a plain draw per tile costs). Counts are random 1..max
+same without the per-tile scissor (what a plain draw per tile costs); "render CPU ms/img" is
+the process's CPU time (llvmpipe's threads included) per rendered image, which a shared machine
+distorts less than wall time (2 idle cores give at most 2000 / that images/s). Counts are random 1..max
 as in the paper's default. The machine, its load and the GL renderer are printed with the table:
 compare only numbers from one run.
 """
@@ -53,7 +55,7 @@ def main() -> int:
     print(f"GL: {ctx.info.get('GL_RENDERER')}  (LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'default')})")
     print()
     head = f"{'res':>5} {'max shapes':>10} {'images':>7} {'generate img/s':>15} {'render img/s':>13} " \
-           f"{'full tiles img/s':>17} {'KB/img':>7}"
+           f"{'full tiles img/s':>17} {'render CPU ms/img':>18} {'KB/img':>7}"
     print(head)
     print("-" * len(head))
     br, plain = BatchRenderer(), BatchRenderer(scissor=False)
@@ -65,9 +67,10 @@ def main() -> int:
             scenes = [sample_scene(o, k) for k in range(n)]
             br.render(scenes[:2], res, res, key)          # compile + first draw
             plain.render(scenes[:2], res, res, key)
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             br.render(scenes, res, res, key)
             render = n / (time.perf_counter() - t)
+            cpu_ms = (time.process_time() - c) / n * 1e3     # all threads, llvmpipe's included
             t = time.perf_counter()
             plain.render(scenes, res, res, key)
             full = n / (time.perf_counter() - t)
@@ -77,7 +80,7 @@ def main() -> int:
                 gen = n / (time.perf_counter() - t)
                 size = sum(p.stat().st_size for p in (Path(tmp) / "ds" / "images").iterdir())
             print(f"{res:>4}² {m:>10} {n:>7} {gen:>15.1f} {render:>13.1f} {full:>17.1f} "
-                  f"{size / n / 1024:>7.1f}", flush=True)
+                  f"{cpu_ms:>18.1f} {size / n / 1024:>7.1f}", flush=True)
     print(f"\nload average at the end: {os.getloadavg()[0]:.1f}")
     return 0
 

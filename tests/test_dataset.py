@@ -219,3 +219,24 @@ def test_preview_matches_the_written_images(dataset):
     ims = preview_images(small(), count=4, start=3)
     for j, im in enumerate(ims):
         assert np.array_equal(im, load_png(out / "images" / image_name(3 + j)))
+
+
+def test_cancel_stops_between_batches_and_leaves_a_resumable_folder(tmp_path, batch, dataset):
+    from sdfcore.jobs import CancelToken, Cancelled
+    token = CancelToken()
+    seen = []
+
+    def progress(fraction, message):
+        seen.append(fraction)
+        if fraction > 0:
+            token.cancel()
+
+    with pytest.raises(Cancelled):
+        generate(small(), tmp_path / "c", renderer=batch, batch=3, progress=progress,
+                 cancel=token)
+    assert len(list((tmp_path / "c" / "images").iterdir())) == 3
+    assert not (tmp_path / "c" / "dataset.csv").exists()
+    fractions = []
+    generate(small(), tmp_path / "c", renderer=batch, progress=lambda f, m: fractions.append(f))
+    assert fractions[-1] == 1.0 and fractions == sorted(fractions)
+    assert without_shards(tree_digest(tmp_path / "c")) == without_shards(tree_digest(dataset[0]))
