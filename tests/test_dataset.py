@@ -240,3 +240,24 @@ def test_cancel_stops_between_batches_and_leaves_a_resumable_folder(tmp_path, ba
     generate(small(), tmp_path / "c", renderer=batch, progress=lambda f, m: fractions.append(f))
     assert fractions[-1] == 1.0 and fractions == sorted(fractions)
     assert without_shards(tree_digest(tmp_path / "c")) == without_shards(tree_digest(dataset[0]))
+
+
+def test_a_folder_of_foreign_images_is_not_taken_for_finished_work(tmp_path):
+    from sdfcore.dataset import DatasetError
+    (tmp_path / "old" / "images").mkdir(parents=True)
+    (tmp_path / "old" / "images" / "shape_0.png").write_bytes(b"not ours")
+    with pytest.raises(DatasetError, match="no manifest.json"):
+        generate(small(), tmp_path / "old")
+    assert (tmp_path / "old" / "images" / "shape_0.png").read_bytes() == b"not ours"
+
+
+def test_shards_across_atlas_blocks_match_byte_for_byte(tmp_path, batch):
+    from sdfcore.dataset.batch_render import atlas_grid
+    o = small(size=300, resolution=(16, 16))
+    cols, rows = atlas_grid(16, 16)
+    assert cols * rows < 300                       # more than one atlas, a shard edge inside one
+    generate(o, tmp_path / "one", renderer=batch)
+    for i in range(2):
+        generate(o, tmp_path / "two", shard=(i, 2), renderer=batch, batch=100)
+    assert without_shards(tree_digest(tmp_path / "one")) == \
+        without_shards(tree_digest(tmp_path / "two"))

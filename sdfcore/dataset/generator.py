@@ -134,6 +134,10 @@ def _prepare(options: DatasetOptions, out: Path, ctx) -> DatasetOptions:
             raise DatasetError(f"{out} was made with another primitive table or shader library; "
                                "its images would not match: choose another output folder")
         return options
+    if any(e.name.endswith(".png") for e in os.scandir(out / "images")):
+        raise DatasetError(f"{out}/images holds images but {out} has no {MANIFEST}: they were not "
+                           "made by this generator (or with these options); choose another "
+                           "output folder")
     options = options.resolved()
     manifest = {"complete": False, "options": options.to_dict(), "versions": versions(ctx),
                 "counts": {"images": options.size}}
@@ -202,7 +206,7 @@ def generate(options: DatasetOptions, out_dir, *, shard=None, progress=None, can
     failed run leaves finished images in place and the manifest marked incomplete. `batch`
     caps the images per draw (default: a full atlas); it changes no byte of the output.
     """
-    from .batch_render import BatchRenderer, SlotProgramKey, atlas_grid
+    from .batch_render import BatchRenderer, atlas_grid
     options.validate()
     shard = parse_shard(shard)
     progress = progress or no_progress
