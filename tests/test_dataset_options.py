@@ -125,6 +125,16 @@ def test_camera_varies_on_a_sphere_looking_at_the_origin(renderer):
     assert np.abs(ims[0].astype(int) - ims[1]).mean() > 1
 
 
+def test_every_option_has_help_and_survives_the_manifest_round_trip():
+    from dataclasses import fields
+    from sdfcore.dataset.options import OPTION_HELP
+    assert {f.name for f in fields(DatasetOptions)} == set(OPTION_HELP)
+    o = DatasetOptions(size=3, seed=2, resolution=(64, 48), shapes=(2, 13), blend_range=(0, 0.3),
+                       lighting="full", vary_camera=True, masks=True)
+    import json
+    assert DatasetOptions.from_dict(json.loads(json.dumps(o.to_dict()))) == o
+
+
 def test_bad_options_name_the_option():
     for kw, name in ((dict(size=0), "size"), (dict(max_shapes=0), "max_shapes"),
                      (dict(resolution=(4, 4)), "resolution"), (dict(shapes=(999,)), "shapes"),

@@ -8,11 +8,11 @@ Heavy modules (moderngl through the renderer, torch for ``SceneDataset``) load w
 """
 from .batch_render import render_batch
 from .generator import DatasetError, finalize, generate, load_options, parse_shard
-from .options import LIGHTING, PRESETS, DatasetOptions, preset_options
+from .options import LIGHTING, OPTION_HELP, PRESETS, DatasetOptions, preset_options
 from .preview import dataset_grid, grid, preview_images
 from .sampling import image_name, sample_scene
 
-__all__ = ["DatasetOptions", "preset_options", "PRESETS", "LIGHTING", "sample_scene",
+__all__ = ["DatasetOptions", "preset_options", "PRESETS", "LIGHTING", "OPTION_HELP", "sample_scene",
            "image_name", "render_batch", "generate", "finalize", "load_options", "parse_shard",
            "DatasetError", "SceneDataset", "FactorGrid", "FACTOR_NAMES", "preview_images",
            "grid", "dataset_grid"]

@@ -159,3 +159,29 @@ def preset_options(name: str, **overrides) -> DatasetOptions:
     else:
         raise ValueError(f"unknown preset {name!r}; known: {', '.join(PRESETS)}")
     return DatasetOptions(**{**base, **overrides})
+
+
+# One line per option, for the editor's panel and docs (the CLI's --help says the same).
+OPTION_HELP = {
+    "size": "number of images",
+    "max_shapes": f"most shapes per image (1..{MAX_SHAPES_LIMIT})",
+    "randomize_count": "shape count uniform in 1..max_shapes (else always max_shapes)",
+    "vary_orientation": "uniform random rotation per shape (else all rotations 0)",
+    "vary_position": "centroid uniform in the 2-unit cube [-1, 1]^3 (else at the origin)",
+    "vary_camera": "camera uniform on a sphere around the origin, looking at it",
+    "resolution": "image width and height in pixels (8..4096)",
+    "shapes": "primitive indices to draw from, uniformly (default: the 17 dataset shapes)",
+    "operations": "operations for shapes after the first (0 union, 1 intersect, 2 subtract)",
+    "seed": "random seed (None: a random one, written to random_seed.txt)",
+    "blend_range": "blend factor range (lo, hi); (0, 0) is hard CSG",
+    "blend_probability": "fraction of shapes that get a blend factor from blend_range",
+    "hue_range": "hue range", "sat_range": "saturation range", "val_range": "value range",
+    "lighting": "original (Lambert), soft (+ sky light, highlight), full (+ shadows, AO)",
+    "vary_light": "random light direction from above",
+    "camera_distance": "camera distance from the origin",
+    "fov": "vertical field of view, degrees",
+    "preset": "random, bottles (paper 1) or factors (one primitive on a factor grid)",
+    "factor_levels": "factors preset: levels of hue, size, position, rotation",
+    "masks": "also write masks/ (shape index + 1 per pixel)",
+    "png_compression": "PNG zlib level 0..9",
+}
