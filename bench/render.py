@@ -5,6 +5,9 @@
 Prints a table with the machine named. Both shaders come from the same GLSL library; each
 cell is measured in the same run, so compare ratios rather than absolute numbers across runs.
 "first" is program creation plus the first frame (llvmpipe compiles lazily at the first draw).
+Times are CPU milliseconds (process time, all llvmpipe threads together), not wall time: on a
+shared 2-core machine wall time mostly measures the neighbours. Wall time is about CPU time
+divided by the cores llvmpipe gets.
 """
 from __future__ import annotations
 
@@ -45,22 +48,24 @@ def scene_of(n: int, seed: int = 0) -> Scene:
 
 
 def time_frames(draw, finish, frames: int) -> tuple[float, float]:
-    t0 = time.perf_counter()
+    """(first frame ms, best steady frame ms) in CPU time of this process and its llvmpipe
+    threads: on a shared, loaded machine CPU time moves far less than wall time does."""
+    t0 = time.process_time()
     draw()
     finish()
-    first = time.perf_counter() - t0
+    first = time.process_time() - t0
     times = []
     for _ in range(frames):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         draw()
         finish()
-        times.append(time.perf_counter() - t0)
+        times.append(time.process_time() - t0)
     # the minimum, not the median: other processes on a shared machine only ever add time
     return first * 1e3, min(times) * 1e3
 
 
-def bench_specialised(ctx, scene, w, h, frames):
-    r = Renderer(ctx)
+def bench_specialised(ctx, scene, w, h, frames, cull=None):
+    r = Renderer(ctx, cull=cull)
     fbo = ctx.framebuffer([ctx.texture((w, h), 4), ctx.texture((w, h), 4, dtype="f4")])
     return time_frames(lambda: r.draw(scene, fbo, w, h), ctx.finish, frames)
 
@@ -99,13 +104,14 @@ def main() -> None:
           f"GL: {ctx.info['GL_RENDERER']}")
     sizes = [(512, 512)] if args.quick else [(512, 512), (1280, 720)]
     print(f"{'size':>9} {'shapes':>6} | {'specialised first':>17} {'steady':>8} | "
-          f"{'interpreter first':>17} {'steady':>8} | {'speed-up':>8}")
+          f"{'+ culling':>9} | {'interpreter first':>17} {'steady':>8} | {'speed-up':>8}")
     for w, h in sizes:
         for n in (1, 4, 16, 64):
             scene = scene_of(n)
-            s_first, s_ms = bench_specialised(ctx, scene, w, h, args.frames)
+            s_first, s_ms = bench_specialised(ctx, scene, w, h, args.frames, cull=False)
+            _, c_ms = bench_specialised(ctx, scene, w, h, args.frames, cull=True)
             i_first, i_ms = bench_interpreter(ctx, scene, w, h, args.frames)
-            print(f"{w}x{h:<4} {n:>6} | {s_first:>14.0f} ms {s_ms:>5.0f} ms | "
+            print(f"{w}x{h:<4} {n:>6} | {s_first:>14.0f} ms {s_ms:>5.0f} ms | {c_ms:>6.0f} ms | "
                   f"{i_first:>14.0f} ms {i_ms:>5.0f} ms | {i_ms / s_ms:>7.1f}x", flush=True)
 
 

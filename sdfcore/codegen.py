@@ -19,7 +19,7 @@ from .scene import BLEND_SCALE, OP_FUNCTIONS, Op, Scene, Shape
 GLSL_VERSION = "#version 330 core\n"
 FLOATS_PER_SHAPE = 36         # mat4 inv, vec4 dims[3], vec4 col (rgb, k), vec4 bound (centre, r)
 EMPTY = 1e3                   # the accumulator's start: the original's 1000, "nothing here"
-CULL_MARGIN = 0.25            # world units; see _shape_code
+CULL_MARGIN = 0.25            # world units: within it of a shape, culling changes nothing
 
 VERTEX_SOURCE = GLSL_VERSION + """
 out vec2 v_uv;
@@ -108,40 +108,37 @@ def _shape_code(i: int, s: Shape, with_colour: bool, cull: bool) -> str:
     op = Op(int(s.op))
     args = ", ".join(["q"] + [_slot(i, sl.index) for sl in p.slots])
     k = f"u_shapes[{i}].col.w"
-    bounded = math.isfinite(s.bounding_sphere()[1])
-    cull = cull and bounded
-    body = [f"q = (u_shapes[{i}].inv * vec4(p, 1.0)).xyz;",
-            f"d = {p.fn}({args});"]
-    if cull and op == Op.INTERSECT:
-        # Far outside the shape its bounding sphere is a cheaper lower bound for it. The margin
-        # keeps that bound from ever reading as a hit: the fold's result there is >= bd.
-        body = [f"if (bd > {CULL_MARGIN}) d = bd; else {{ {' '.join(body)} }}"]
-    body.append(f"r = {OP_FUNCTIONS[op]}(acc, d, {k});")
-    body.append("acc = r.x;")
+    cull = cull and math.isfinite(s.bounding_sphere()[1])
+    exact = f"q = (u_shapes[{i}].inv * vec4(p, 1.0)).xyz; d = {p.fn}({args});"
+    fold = [f"r = {OP_FUNCTIONS[op]}(acc, d, {k});", "acc = r.x;"]
     if with_colour:
-        body.append(f"col = mix(col, u_shapes[{i}].col.rgb, r.y);")
-        body.append(f"if (r.y > 0.5) id = {float(i):.1f};")
+        fold.append(f"col = mix(col, u_shapes[{i}].col.rgb, r.y);")
+        fold.append(f"if (r.y > 0.5) id = {float(i):.1f};")
     head = f"    // {i}: {p.name}, {op.name.lower()}"
     if not cull:
-        return head + "\n    " + "\n    ".join(body)
+        return "\n    ".join([head.strip(), exact] + fold).replace("// ", "    // ", 1)
     lines = [head, f"    bd = length(p - u_shapes[{i}].bound.xyz) - u_shapes[{i}].bound.w;"]
     if op == Op.UNION:
-        # the shape cannot change the union where even its bounding sphere is beyond acc + k
-        lines.append(f"    if (bd < acc + {k}) {{ " + " ".join(body) + " }")
+        # Beyond margin + k the bounding sphere is a cheap lower bound that neither reads as a
+        # hit nor changes a smooth blend (smin(a, b, k) = min(a, b) when |a - b| > k).
+        lines.append(f"    if (bd > {CULL_MARGIN} + {k}) d = bd; else {{ {exact} }}")
+    elif op == Op.INTERSECT:
+        # smax is monotone and at least bd there, so the fold stays a lower bound and no hit
+        lines.append(f"    if (bd > {CULL_MARGIN}) d = bd; else {{ {exact} }}")
     elif op == Op.SUBTRACT:
-        lines.append(f"    if (bd < {k} - acc) {{ " + " ".join(body) + " }")
-    else:
-        lines.append("    " + " ".join(body))
-    return "\n".join(lines)
+        # -d enters negated, so no lower bound may stand in: skip only where provably unchanged
+        return "\n".join(lines + [f"    if (bd < {k} - acc) {{ {exact} " + " ".join(fold) + " }"])
+    return "\n".join(lines + ["    " + " ".join(fold)])
 
 
 def scene_map(scene: Scene, cull: bool = True) -> str:
     """The uniform block and the scene's mapD(p) and mapDC(p, out id) functions.
 
-    Culling skips a shape where its bounding sphere proves it cannot change the fold, and
-    otherwise keeps every value a lower bound of the true distance. The legacy reversed
-    subtract negates the accumulator, which would turn a lower bound into an upper one, so a
-    scene that uses it is never culled.
+    Culling (see _shape_code and union_groups) replaces a shape far from p by its bounding
+    sphere's distance: every value stays a lower bound of the true distance, nothing changes
+    within CULL_MARGIN of the surface, so hits, normals and colours are those of the exact fold.
+    The legacy reversed subtract negates the accumulator, which would turn a lower bound into an
+    upper one, so a scene that uses it is never culled.
     """
     shapes = scene.visible_shapes()
     cull = cull and all(s.op != Op.SUBTRACT_REVERSED for s in shapes)
@@ -150,15 +147,75 @@ def scene_map(scene: Scene, cull: bool = True) -> str:
     if n:
         out.append("struct ShapeData { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; };\n"
                    f"layout(std140) uniform Shapes {{ ShapeData u_shapes[{n}]; }};\n")
-    decl = "    float acc = %.1f; vec3 q; float d; float bd; vec2 r;" % EMPTY
-    out.append("float mapD(vec3 p) {\n" + decl + "\n"
-               + "\n".join(_shape_code(i, s, False, cull) for i, s in enumerate(shapes))
-               + "\n    return acc;\n}\n")
+    groups = union_groups(scene) if cull else []
+    if groups:
+        out.append(f"uniform vec4 u_group_sphere[{len(groups)}];\n"
+                   f"uniform float u_group_k[{len(groups)}];\n")
+    first_of = {g[0]: gi for gi, g in enumerate(groups)}
+    last_of = {g[-1] for g in groups}
+    decl = "    float acc = %.1f; vec3 q; float d; float bd; float gd; vec2 r;" % EMPTY
+
+    def fold(with_colour: bool) -> str:
+        lines = []
+        for i, s in enumerate(shapes):
+            if i in first_of:
+                g = first_of[i]
+                # all members lie inside the group's sphere: far from it, min(acc, gd) minus what
+                # their smooth blends can take off (k/4 each; u_group_k holds the sum of k)
+                lines.append(f"    // group {g}: shapes {groups[g][0]}..{groups[g][-1]}\n"
+                             f"    gd = length(p - u_group_sphere[{g}].xyz) - u_group_sphere[{g}].w;\n"
+                             f"    if (gd > {CULL_MARGIN} + u_group_k[{g}]) acc = min(acc, gd - 0.25 * u_group_k[{g}]);\n"
+                             "    else {")
+            lines.append(_shape_code(i, s, with_colour, cull))
+            if i in last_of:
+                lines.append("    }")
+        return "\n".join(lines)
+
+    out.append("float mapD(vec3 p) {\n" + decl + "\n" + fold(False) + "\n    return acc;\n}\n")
     out.append("vec4 mapDC(vec3 p, out float id) {\n" + decl
-               + "\n    vec3 col = vec3(1.0); id = -1.0;\n"
-               + "\n".join(_shape_code(i, s, True, cull) for i, s in enumerate(shapes))
+               + "\n    vec3 col = vec3(1.0); id = -1.0;\n" + fold(True)
                + "\n    return vec4(acc, col);\n}\n")
     return "\n".join(out)
+
+
+GROUP_SIZE = 8
+
+
+def union_groups(scene: Scene) -> list[list[int]]:
+    """Runs of 2..GROUP_SIZE consecutive bounded union shapes, each run under one sphere.
+
+    A run of unions is a plain min (smooth min) chain, so its members can be summarised
+    by one enclosing sphere without touching the order, and so without changing any blend.
+    """
+    groups, run = [], []
+    for i, s in enumerate(scene.visible_shapes()):
+        if s.op == Op.UNION and math.isfinite(s.bounding_sphere()[1]):
+            run.append(i)
+            if len(run) == GROUP_SIZE:
+                groups.append(run)
+                run = []
+        else:
+            if len(run) >= 2:
+                groups.append(run)
+            run = []
+    if len(run) >= 2:
+        groups.append(run)
+    return groups
+
+
+def pack_groups(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """Enclosing sphere (centre, radius) and summed smoothing width k of each union group."""
+    shapes = scene.visible_shapes()
+    groups = union_groups(scene)
+    spheres = np.zeros((max(len(groups), 1), 4), np.float32)
+    ks = np.zeros(max(len(groups), 1), np.float32)
+    for g, members in enumerate(groups):
+        bs = [shapes[i].bounding_sphere() for i in members]
+        centre = np.mean([c for c, _ in bs], axis=0)
+        spheres[g, :3] = centre
+        spheres[g, 3] = max(float(np.linalg.norm(c - centre)) + r for c, r in bs)
+        ks[g] = sum(shapes[i].blend for i in members) * BLEND_SCALE
+    return spheres, ks
 
 
 def used_functions(scene: Scene) -> set[str]:

@@ -50,9 +50,23 @@ class RenderResult:
         save_png(path, self.colour)
 
 
+def culling_pays(ctx) -> bool:
+    """Bounding-sphere culling (codegen.scene_map) pays on GPUs; on Mesa's llvmpipe it costs.
+
+    Measured with bench/render.py on llvmpipe (2 cores): a 64-shape scene drew in 2.5 s of
+    CPU per 512^2 frame unculled and 5.3 s culled, 4 shapes 0.16 s against 0.38 s: the bound
+    tests cost as much as the cheap primitives they would skip. Set SDFNET_CULL=1/0 to force.
+    """
+    forced = os.environ.get("SDFNET_CULL")
+    if forced is not None:
+        return forced not in ("0", "false", "no")
+    return "llvmpipe" not in ctx.info.get("GL_RENDERER", "").lower()
+
+
 class Renderer:
-    def __init__(self, ctx=None):
+    def __init__(self, ctx=None, cull: bool | None = None):
         self.ctx = ctx or gl_context()
+        self.cull = culling_pays(self.ctx) if cull is None else cull
         self._programs: dict[str, object] = {}
         self._good_key: str | None = None
         self._good_scene: Scene | None = None
@@ -73,7 +87,8 @@ class Renderer:
 
     def program_for(self, scene: Scene, source_fn=None, tag: str = "view"):
         """The compiled program for the scene's structure; the last good one if compile fails."""
-        source_fn = source_fn or codegen.fragment_source
+        if source_fn is None:
+            source_fn = lambda s: codegen.fragment_source(s, cull=self.cull)  # noqa: E731
         key = tag + ":" + scene.structure_key()
         if key not in self._programs:
             try:
@@ -105,6 +120,11 @@ class Renderer:
 
     @staticmethod
     def _upload_shapes(ctx, prog, scene: Scene):
+        if "u_group_sphere" in prog:
+            spheres, ks = codegen.pack_groups(scene)
+            prog["u_group_sphere"].write(spheres.tobytes())
+            if "u_group_k" in prog:
+                prog["u_group_k"].write(ks.tobytes())
         if "Shapes" not in prog:
             return None
         ubo = ctx.buffer(codegen.pack_shapes(scene).tobytes())
@@ -185,6 +205,9 @@ class Renderer:
             if ubo is not None:
                 ubo.release()
         finally:
+            # bind a framebuffer that lives on before releasing this one: releasing the bound
+            # framebuffer leaves the context pointing at nothing and the next draw errors
+            self._fbo(1, 1)[0].use()
             for obj in (fbo, out, ids, tex):
                 obj.release()
         return res[:, 0].copy(), res[:, 1:4].copy()

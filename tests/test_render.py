@@ -90,7 +90,7 @@ def test_failed_compile_keeps_the_last_good_program(gl_ctx, monkeypatch):
         fresh.render(broken, 64, 64)
 
 
-def test_culling_does_not_change_the_picture(gl_ctx, monkeypatch):
+def test_culling_does_not_change_the_picture(gl_ctx):
     rng = np.random.default_rng(3)
     shapes = [Shape.of(int(rng.choice([0, 2, 13])), position=tuple(rng.uniform(-4, 4, 3)),
                        rotation=tuple(rng.uniform(0, 90, 3)), op=Op(int(rng.choice([0, 0, 0, 2]))),
@@ -99,10 +99,8 @@ def test_culling_does_not_change_the_picture(gl_ctx, monkeypatch):
     shapes[0].op = Op.UNION
     shapes.append(Shape.of(2, slots={"a": 4.5}, op=Op.INTERSECT, blend=0.2))
     scene = Scene(shapes)
-    culled = Renderer(gl_ctx).render(scene, 160, 120)
-    real = codegen.fragment_source
-    monkeypatch.setattr(codegen, "fragment_source", lambda s, cull=True: real(s, cull=False))
-    plain = Renderer(gl_ctx).render(scene, 160, 120)
+    culled = Renderer(gl_ctx, cull=True).render(scene, 160, 120)
+    plain = Renderer(gl_ctx, cull=False).render(scene, 160, 120)
     assert plain.mask.sum() > 2000
     assert (culled.mask != plain.mask).sum() <= 3
     diff = np.abs(culled.colour.astype(int) - plain.colour.astype(int))
