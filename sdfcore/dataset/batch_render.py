@@ -8,8 +8,10 @@ each slot's type and operation, with ``codegen``'s bounding-sphere culling. Ever
 dataset then shares one program and differs only in uniform data; images are drawn as tiles of
 one large framebuffer (one viewport each, ``raymarch.glsl`` unchanged) and read back at once.
 
-A tile's pixels do not depend on its neighbours; ``generate`` still puts image k at tile
-``k % tiles`` so that its bytes cannot depend on how a run was sharded or resumed.
+A tile's pixels do not depend on its neighbours, but on llvmpipe they can depend on where the
+tile sits (interpolated ray directions round differently: a level on ~1% of pixels), so
+``generate`` puts image k at tile ``k % tiles``: its bytes cannot depend on how a run was
+sharded, batched or resumed.
 """
 from __future__ import annotations
 
