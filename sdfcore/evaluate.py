@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from . import primitives as prims
-from . import sdf_torch
+from . import ops_torch, sdf_torch
 from .scene import BLEND_SCALE, OP_FUNCTIONS, Op, Scene, Shape, rgb_to_hsv
 
 EMPTY = 1e3     # as codegen.EMPTY: the accumulator's start
@@ -92,7 +92,7 @@ def evaluate_tensors(st: SceneTensors, points: torch.Tensor, with_colour: bool =
         q = (points - st.position[i].to(points.dtype)) @ rots[i]
         d = primitive_distance(index, q, st.dims[i].to(points.dtype))
         k = (st.blend[i] * BLEND_SCALE).to(points.dtype)
-        acc, t = getattr(sdf_torch, OP_FUNCTIONS[Op(op)])(acc, d, k)
+        acc, t = getattr(ops_torch, OP_FUNCTIONS[Op(op)])(acc, d, k)
         if with_colour:
             col = col + (st.rgb[i].to(points.dtype) - col) * t.unsqueeze(-1)
     return acc, col
