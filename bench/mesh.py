@@ -15,7 +15,6 @@ The anchor: fogleman/sdf takes 2.8-5.3 s for 2^24 samples (~256^3) of its README
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import platform
 import sys
@@ -100,7 +99,6 @@ def dense(scene, resolution):
     from skimage.measure import marching_cubes
     from sdfcore.mesh.field import SceneField, torch_threads
     from sdfcore.mesh.grid import make_grid
-    from sdfcore.mesh.extract import weld
     with PeakRSS() as mem:
         t, c = time.perf_counter(), time.process_time()
         field = SceneField(scene)

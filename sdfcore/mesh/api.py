@@ -47,12 +47,25 @@ def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=Fa
           threads=1, samples=QUALITY_SAMPLES):
     """(trimesh mesh, report dict). The steps and their timings are in the report; with
     measure=False the report has counts and timings only (no topology, no distances)."""
-    t_start = time.perf_counter()
-    times = {}
+    t_import = time.perf_counter()
+    import skimage.measure  # noqa: F401  (first use in a process costs seconds; timed apart)
+    import torch  # noqa: F401
+    import trimesh  # noqa: F401
     if triangles is not None and int(triangles) < 4:
         raise ValueError(f"triangle budget must be at least 4, got {triangles}")
     scene.validate()
     field = SceneField(scene)
+    times = {"startup": time.perf_counter() - t_import}
+    t_start = time.perf_counter()
+    try:
+        return _build(field, scene, resolution, voxel, triangles, sharp, bounds, measure,
+                      progress, cancel, block, cull, threads, samples, t_start, times)
+    finally:
+        field.close()
+
+
+def _build(field, scene, resolution, voxel, triangles, sharp, bounds, measure, progress, cancel,
+           block, cull, threads, samples, t_start, times):
     grid = make_grid(scene, resolution=resolution, voxel=voxel, bounds=bounds, block=block)
     _stage(progress, cancel, 0.0, "narrow band")
     with torch_threads(threads):
@@ -169,7 +182,7 @@ def write_point_cloud(scene: Scene, path, *, points=100_000, resolution=None, vo
     if int(points) < 1:
         raise ValueError(f"point count must be positive, got {points}")
     scene.validate()
-    field = SceneField(scene)
+    field = SceneField(scene, workers=1)
     grid = make_grid(scene, resolution=resolution, voxel=voxel, bounds=bounds, block=BLOCK)
     with torch_threads(1):
         band = build_band(field, grid, _sub(progress, 0.0, 0.5), cancel)
@@ -204,7 +217,7 @@ def write_occupancy(scene: Scene, path, *, resolution=64, voxel=None, bounds=Non
     """
     path = check_destination(path)
     scene.validate()
-    field = SceneField(scene)
+    field = SceneField(scene, workers=1)
     grid = make_grid(scene, resolution=resolution, voxel=voxel, bounds=bounds, block=1,
                      margin_voxels=1.0)
     n = grid.cells

@@ -1,12 +1,8 @@
 """`sdfnet export`: a scene CSV to a mesh (OBJ/PLY/STL/GLB), a point cloud or an occupancy grid."""
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
-
-KINDS = ("mesh", "points", "occupancy")
-
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -44,7 +40,8 @@ def _summary(r: dict) -> str:
              f"winding {'consistent' if r['winding_consistent'] else 'INCONSISTENT'}",
              f"  vs SDF: Hausdorff {r['hausdorff']:.3g} ({r['hausdorff_voxels']:.2f} voxels), "
              f"Chamfer-L1 {r['chamfer_l1']:.3g}; voxel {r['voxel']:.4g}, "
-             f"{r['method']}, {r['time_s']['total']:.2f} s"]
+             f"{r['method']}, {r['time_s']['total']:.2f} s (+{r['time_s']['startup']:.1f} s "
+             "loading libraries)"]
     dec = r.get("decimation")
     if dec and "cost_hausdorff" in dec:
         lines.append(f"  decimation {dec['triangles_before']} -> {r['triangles']} triangles cost "
@@ -87,7 +84,3 @@ def cmd_export(args) -> int:
     if report_path is not None:
         print(f"  report: {report_path}")
     return 0
-
-
-def report_json(report: dict) -> str:
-    return json.dumps(report, indent=2)
