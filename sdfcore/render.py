@@ -103,7 +103,8 @@ class Renderer:
             self._good_key, self._good_scene = key, scene
         return self._programs[key], scene
 
-    def _vao(self, prog):
+    def vao_for(self, prog):
+        """The (cached) attribute-less vertex array that draws a program's full-screen triangle."""
         vao = self._vao_cache.get(id(prog))
         if vao is None:
             vao = self.ctx.vertex_array(prog, [])
@@ -160,7 +161,7 @@ class Renderer:
         ubo = self._upload_shapes(self.ctx, prog, scene)
         fbo.use()
         fbo.viewport = (0, 0, width, height)
-        self._vao(prog).render(vertices=3)
+        self.vao_for(prog).render(vertices=3)
         if ubo is not None:
             ubo.release()
         return scene
@@ -200,7 +201,7 @@ class Renderer:
             ubo = self._upload_shapes(self.ctx, prog, scene)
             fbo.use()
             fbo.viewport = (0, 0, width, height)
-            self._vao(prog).render(vertices=3)
+            self.vao_for(prog).render(vertices=3)
             res = np.frombuffer(out.read(), np.float32).reshape(-1, 4)[:n]
             if ubo is not None:
                 ubo.release()

@@ -229,7 +229,7 @@ class BatchRenderer:
     def _program_for(self, key: SlotProgramKey):
         prog = self.program(key)
         prog["Shapes"].binding = 0
-        return prog, self.renderer._vao(prog)
+        return prog, self.renderer.vao_for(prog)
 
     def _pass(self, scenes, tiles, width, height, cols, key, stride, out, ids):
         # Only the screen rectangle that can show a surface is shaded (a scissor per tile); the
