@@ -197,3 +197,17 @@ def test_sharp_mode_splits_voxels_with_two_sheets_and_stays_closed():
     r = m.metadata["report"]
     assert r["watertight"] and r["winding_consistent"] and r["outward"]
     assert r["hausdorff_voxels"] <= 1.0
+
+
+def test_the_glsl_viewport_sees_the_mesh_on_its_surface(renderer):
+    """The shader that draws the scene agrees with the mesher: mesh vertices sit on the GLSL
+    zero set, and the GLSL colours there are the mesh's vertex colours."""
+    scene = csg_scene()
+    m = mesh_scene(scene, resolution=48, triangles=3000)
+    v = np.asarray(m.vertices)
+    d, rgb = renderer.evaluate(scene, v)
+    voxel = m.metadata["report"]["voxel"]
+    assert np.abs(d).max() < 0.5 * voxel          # decimated vertices stay near the surface
+    assert np.median(np.abs(d)) < 0.02 * voxel
+    ours = np.asarray(m.visual.vertex_colors)[:, :3] / 255.0
+    assert np.abs(np.clip(rgb, 0, 1) - ours).max() < 2.5 / 255
