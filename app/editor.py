@@ -61,7 +61,8 @@ class EditorApp:
         s = self.state
         return (self.pending_frames > 0 or s.jobs.busy or self.nav.active
                 or time.monotonic() < s.view.interacting_until + 0.05
-                or self.viewport.scale < 1.0 or s.screenshot_request is not None
+                or self.viewport.scale < 1.0 or self.viewport.refining
+                or s.screenshot_request is not None
                 or self.dialogs._pending is not None)
 
     def idle_tick(self) -> None:

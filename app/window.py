@@ -153,6 +153,8 @@ def run_editor(path: Optional[str] = None, *, frames: Optional[int] = None,
         return 1
     state = EditorState(state_dir=Path(state_dir) if state_dir else None)
     app = EditorApp(wnd.ctx, state, wnd.size)
+    if frames is not None or screenshot is not None:
+        app.viewport.progressive = False     # every scripted frame is a whole image
     config = EditorWindow(app, ctx=wnd.ctx, wnd=wnd)
     wnd.config = config
     app.window = config
@@ -197,8 +199,7 @@ def run_editor(path: Optional[str] = None, *, frames: Optional[int] = None,
                 app.idle_tick()
         if screenshot:
             state.screenshot_request = str(screenshot)
-            # settle: the last frame drawn full resolution, the capture taken from it
-            app.viewport.scale = 1.0
+            # the capture is of a finished full-resolution frame
             state.view.interacting_until = 0.0
             app.frame(wnd.fbo)
         app.first_frame_seconds = first_frame

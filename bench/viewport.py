@@ -1,14 +1,15 @@
 """Viewport frame time at 1280x720: 4 vs 64 spread-out shapes, dragging (adaptive) vs still.
 
-    .venv/bin/python bench/viewport.py [--repeats 3] [--size 1280x720]
+    .venv/bin/python bench/viewport.py [--frames 6] [--still 2] [--size 1280x720]
 
 Uses the editor's own ``Viewport`` (the generated raymarcher drawn into the editor's
 framebuffer, ``ctx.finish()`` per frame) on the EGL context. "drag camera" orbits a little
 every frame and "drag shape" moves shape 0 every frame, both with the adaptive resolution the
-editor uses while interacting; "still" is a full-resolution frame. "64, no culling" draws the
-same 64-shape scene with codegen's per-shape bounding-sphere culling switched off, to show
-what the culling buys. Goals (issue 3): >= 30 fps dragging 4 shapes, a still frame <= 0.5 s,
-64 spread-out shapes <= 3x the cost of 4.
+editor uses while interacting; "still" is a whole full-resolution frame; "still, N bands" is
+the longest UI frame while the editor draws that full-resolution frame band by band. "64, no
+culling" draws the same 64-shape scene with codegen's per-shape bounding-sphere culling
+switched off, to show what the culling buys. Goals (issue 3): >= 30 fps dragging 4 shapes, a
+still frame <= 0.5 s, 64 spread-out shapes <= 3x the cost of 4.
 """
 from __future__ import annotations
 
@@ -91,12 +92,28 @@ def measure(vp: Viewport, scene: Scene, w: int, h: int, mode: str, frames: int) 
     return {"best": min(times), "scale": statistics.median(scales)}
 
 
+def measure_progressive(vp: Viewport, scene: Scene, w: int, h: int) -> dict:
+    """A still frame drawn band by band as the editor does: the UI frame is one band."""
+    vp.progressive = True
+    cam = cm.orbit(scene.camera, 7.0, 0)
+    times = []
+    while True:
+        t0 = time.perf_counter()
+        done = vp.update(scene, cam, 5000, w, h)
+        times.append(time.perf_counter() - t0)
+        if done or len(times) > 64:
+            break
+    vp.progressive = False
+    return {"best": max(times), "scale": 1.0, "bands": len(times), "total": sum(times)}
+
+
 def warm_up(vp: Viewport, scene: Scene, w: int, h: int) -> float:
     """Compile at a tiny size, then one full-resolution frame (it teaches the adaptive scale
     the cost per pixel); returns the compile time."""
     t0 = time.perf_counter()
     vp.update(scene, scene.camera, 1, 64, 36)
     compile_s = time.perf_counter() - t0
+    vp.progressive = False
     vp.update(scene, scene.camera, 2, w, h)
     return compile_s
 
@@ -115,7 +132,7 @@ def main(argv=None) -> int:
     flat.settings.shadows = flat.settings.ambient_occlusion = False
     plain = Renderer(ctx)
     nocull = NoCullRenderer(ctx)
-    plan = (("4 shapes", four, plain, ("drag camera", "drag shape", "still")),
+    plan = (("4 shapes", four, plain, ("drag camera", "drag shape", "still", "progressive")),
             ("4, no shadow/AO", flat, plain, ("still",)),
             ("64 shapes", sixty_four, plain, ("drag camera", "drag shape", "still")),
             ("64, no culling", sixty_four, nocull, ("still",)))
@@ -124,7 +141,11 @@ def main(argv=None) -> int:
         compiles[label] = warm_up(vp, scene, w, h)
         for mode in modes:
             frames = args.frames if mode != "still" else args.still
-            r = measure(vp, scene, w, h, mode, frames)
+            if mode == "progressive":
+                r = measure_progressive(vp, scene, w, h)
+                mode = f"still, {r['bands']} bands"
+            else:
+                r = measure(vp, scene, w, h, mode, frames)
             rows.append((label, mode, r["best"], r["scale"]))
             print(f"  {label}, {mode}: {r['best'] * 1000:.0f} ms", file=sys.stderr, flush=True)
         vp.release()
@@ -135,10 +156,11 @@ def main(argv=None) -> int:
     print(f"viewport {w}x{h}; best of {args.frames} frames dragging, {args.still} still; "
           f"adaptive target {Viewport(ctx, plain).target_seconds * 1000:.0f} ms per frame while dragging")
     print("shader compile (s): " + ", ".join(f"{k} {v:.2f}" for k, v in compiles.items()) + "\n")
-    print(f"{'scene':16s} {'mode':12s} {'frame ms':>9s} {'fps':>6s} {'res scale':>9s}  pixels")
+    print(f"{'scene':16s} {'mode':15s} {'frame ms':>9s} {'fps':>6s} {'res scale':>9s}  pixels")
     for label, mode, t, scale in rows:
-        print(f"{label:16s} {mode:12s} {t * 1000:9.1f} {1 / t:6.1f} {scale:9.0%}  "
+        print(f"{label:16s} {mode:15s} {t * 1000:9.1f} {1 / t:6.1f} {scale:9.0%}  "
               f"{round(w * scale)}x{round(h * scale)}")
+    print("(still, N bands: the editor's UI frame while it refines = the slowest band)")
     still = {label: t for label, mode, t, _ in rows if mode == "still"}
     drag4 = next(t for label, mode, t, _ in rows if label == "4 shapes" and mode == "drag shape")
     print()

@@ -116,7 +116,7 @@ def centre(app, name):
     return (x0 + x1) / 2, (y0 + y1) / 2
 
 
-def settle(app, limit=40):
+def settle(app, limit=120):
     """Frames until the editor would stop drawing (lazy redraw reached)."""
     import time as _t
     for _ in range(limit):

@@ -80,7 +80,8 @@ def _status_bar(state, app, h) -> None:
     if imgui.begin("##status", None, flags)[0]:
         st = app.viewport.stats
         imgui.text(f"{state.title}   |   {len(state.scene.shapes)} shapes   |   "
-                   f"viewport {st.width}x{st.height} ({st.scale:.0%}) {st.seconds * 1000:.0f} ms   |   "
+                   f"viewport {st.width}x{st.height} ({st.scale:.0%}) {st.seconds * 1000:.0f} ms"
+                   f"{' (refining)' if app.viewport.refining else ''}   |   "
                    f"{state.status}")
     imgui.end()
     imgui.pop_style_var()

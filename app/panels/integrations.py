@@ -224,21 +224,21 @@ def draw_image_overlay(state, app, x, y, w, h) -> None:
         tex = app.ctx.texture((rgba.shape[1], rgba.shape[0]), 4, np.ascontiguousarray(rgba).tobytes())
         ov["texture"] = tex
     tex = ov["texture"]
-    side = min(220.0, h * 0.35)
+    side = min(220.0, h * 0.35, w * 0.3)
     aspect = tex.size[0] / tex.size[1]
     iw, ih = side * aspect, side
     imgui.set_cursor_screen_pos((x + w - iw - 10, y + h - ih - 40))
     imgui.image(imgui.ImTextureRef(app.ui.register_texture(tex)), (iw, ih))
     imgui.set_cursor_screen_pos((x + w - iw - 10, y + h - 36))
+    if imgui.small_button("hide"):
+        state.image_overlay = None
+    imgui.same_line()
     if ov["low"]:
-        imgui.text_colored((1.0, 0.7, 0.2, 1.0), f"Low confidence {ov['confidence']:.2f}: check the result")
+        imgui.text_colored((1.0, 0.7, 0.2, 1.0), f"LOW confidence {ov['confidence']:.2f}")
         if ov["message"] and imgui.is_item_hovered():
             imgui.set_tooltip(ov["message"])
     else:
-        imgui.text(f"input image, confidence {ov['confidence']:.2f}")
-    imgui.same_line()
-    if imgui.small_button("hide"):
-        state.image_overlay = None
+        imgui.text(f"confidence {ov['confidence']:.2f}")
 
 
 # --- option windows -------------------------------------------------------------------------------

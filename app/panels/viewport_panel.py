@@ -74,7 +74,6 @@ def draw(state, app, rect) -> None:
     if vp.update(state.scene, view_cam, state.revision, w, h, _interacting(state, app), state.view.adaptive,
                  selected=state.selection):
         app.viewport_times.append(vp.stats.seconds)
-        vp.depth = None
     tex_id = app.ui.register_texture(vp.shown)
     imgui.image(imgui.ImTextureRef(tex_id), (w, h), (0, 1), (1, 0))
     nav.hovered = imgui.is_item_hovered()
