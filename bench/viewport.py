@@ -96,13 +96,12 @@ def measure_progressive(vp: Viewport, scene: Scene, w: int, h: int) -> dict:
     """A still frame drawn band by band as the editor does: the UI frame is one band."""
     vp.progressive = True
     cam = cm.orbit(scene.camera, 7.0, 0)
+    vp.update(scene, cam, 5000, w, h)          # the quick low-resolution image of the change
     times = []
-    while True:
+    while vp.refining and len(times) < 64:
         t0 = time.perf_counter()
-        done = vp.update(scene, cam, 5000, w, h)
+        vp.update(scene, cam, 5000, w, h)
         times.append(time.perf_counter() - t0)
-        if done or len(times) > 64:
-            break
     vp.progressive = False
     return {"best": max(times), "scale": 1.0, "bands": len(times), "total": sum(times)}
 
