@@ -39,6 +39,7 @@ def register(sub) -> None:
     a.add_argument("--nerf-scenes", type=int, default=3, help="scenes for the NeRF baseline (0: skip)")
     a.add_argument("--out", default="docs", help="folder for accuracy.md, accuracy_chart.png, JSON")
     a.add_argument("--weights", help="safetensors file (default: the shipped model)")
+    a.add_argument("--json", help="also write the raw results as JSON here")
     a.set_defaults(func=_bench_accuracy)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
@@ -90,5 +91,6 @@ def _bench_accuracy(args) -> int:
     strata = None if args.strata == "all" else [s.strip() for s in args.strata.split(",")]
     run_accuracy_bench(per_stratum=args.per_stratum, strata=strata, budgets=budgets,
                        refine_scenes=args.refine_scenes, nerf_scenes=args.nerf_scenes,
-                       out_dir=args.out, weights=args.weights, progress=TextProgress("bench"))
+                       out_dir=args.out, weights=args.weights, progress=TextProgress("bench"),
+                       json_path=args.json)
     return 0

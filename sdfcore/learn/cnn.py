@@ -20,6 +20,7 @@ class ModelConfig:
     width: int = 16
     hidden: int = 512
     input_size: int = 64
+    extra_convs: int = 0                   # the last N stages get a second (stride 1) conv
     fields: dict = field(default_factory=dict)
 
     def layout(self) -> dict[str, tuple[int, int]]:
@@ -36,9 +37,13 @@ class ModelConfig:
         return max(e for _, e in self.layout().values())
 
 
-def _block(cin, cout, k=3):
-    return nn.Sequential(nn.Conv2d(cin, cout, k, 2, k // 2, bias=False), nn.BatchNorm2d(cout),
-                         nn.ReLU(inplace=True))
+def _block(cin, cout, k=3, extra=False):
+    layers = [nn.Conv2d(cin, cout, k, 2, k // 2, bias=False), nn.BatchNorm2d(cout),
+              nn.ReLU(inplace=True)]
+    if extra:
+        layers += [nn.Conv2d(cout, cout, 3, 1, 1, bias=False), nn.BatchNorm2d(cout),
+                   nn.ReLU(inplace=True)]
+    return nn.Sequential(*layers)
 
 
 class SlotCNN(nn.Module):
@@ -47,12 +52,14 @@ class SlotCNN(nn.Module):
         self.cfg = cfg
         w = cfg.width
         chans = [3, w, 2 * w, 3 * w, 4 * w, 6 * w]
-        self.features = nn.Sequential(*[_block(chans[i], chans[i + 1], 5 if i == 0 else 3)
+        self.features = nn.Sequential(*[_block(chans[i], chans[i + 1], 5 if i == 0 else 3,
+                                               extra=i >= 5 - cfg.extra_convs)
                                         for i in range(5)])
         spatial = cfg.input_size // 32
         self.mlp = nn.Sequential(nn.Flatten(), nn.Linear(chans[-1] * spatial * spatial, cfg.hidden),
                                  nn.ReLU(inplace=True))
-        self.head = nn.Sequential(nn.Linear(cfg.hidden + 3, cfg.hidden), nn.ReLU(inplace=True),
+        self.head = nn.Sequential(nn.Dropout(0.1), nn.Linear(cfg.hidden + 3, cfg.hidden),
+                                  nn.ReLU(inplace=True),
                                   nn.Linear(cfg.hidden, cfg.slots * cfg.per_slot))
 
     def forward(self, image: torch.Tensor, desc: torch.Tensor) -> torch.Tensor:

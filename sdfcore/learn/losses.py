@@ -1,10 +1,12 @@
 """Set loss: Hungarian matching of slots to ground-truth shapes, then per-field losses.
 
 Matching cost (DETR-style): - type probability + position L1 + colour L1 - existence, plus a
-slot-order prior ``ORDER_PRIOR * |slot - fold position|``. Without the prior, early matchings
-flip between slots from step to step and on this budget (a few thousand steps) the type head
-stayed at chance on multi-shape images; with it, slot k mostly learns "the k-th shape of the
-fold" and the matching still lets slots swap when position, type and colour clearly say so.
+slot prior ``ORDER_PRIOR * |slot - screen rank|`` (screen rank: the shape's place from left to
+right in the image). Without a prior, early matchings flip between slots from step to step and
+on this budget (a few thousand steps) the type head stayed at chance on multi-shape images; a
+fold-order prior made slot targets that the image cannot tell apart (which union came first?)
+and the net memorised them. Left-to-right is visible, and the matching still lets slots swap
+when position, type and colour clearly say so. The fold order has its own head ("order").
 Unmatched slots are trained to "no shape". Rotation losses respect the ground-truth type's
 symmetry (``encoding.symmetry``), so a correct answer of a symmetric primitive is never
 punished. Matching runs per image (scipy); the losses run on all matched pairs at once.
@@ -22,6 +24,14 @@ WEIGHTS = {"exist": 1.0, "type": 1.0, "op": 0.5, "order": 0.5, "pos": 2.0, "rot"
            "dims": 2.0, "rgb": 1.0, "blend": 0.5}
 G_MAX = 24
 ORDER_PRIOR = 1.0
+
+
+def _screen_right():
+    from ..scene import Camera
+    return np.asarray(Camera().basis()[1], np.float32)
+
+
+SCREEN_RIGHT = _screen_right()      # the training camera's screen-x axis
 
 
 class SymmetryTable:
@@ -78,6 +88,8 @@ def pack_targets(targets: list[dict]) -> dict:
            for k in ("pos", "rot", "dims", "dims_mask", "rgb", "order", "blend")}
     out["type"] = np.array([t["type"] for t in targets], np.int64)
     out["op"] = np.array([t["op"] for t in targets], np.int64)
+    out["screen_rank"] = np.argsort(np.argsort(out["pos"] @ SCREEN_RIGHT, kind="stable"),
+                                    kind="stable").astype(np.float32)
     out["n"] = n
     return out
 
@@ -97,7 +109,7 @@ def match(fields: dict, packed: list[dict]) -> list[tuple[np.ndarray, np.ndarray
                 + np.abs(pos[b][:, None, :] - t["pos"][None]).sum(-1)
                 + 0.5 * np.abs(rgb[b][:, None, :] - t["rgb"][None]).sum(-1)
                 - 0.5 * ex[b][:, None]
-                + ORDER_PRIOR * np.abs(np.arange(len(pos[b]))[:, None] - np.arange(t["n"])[None]))
+                + ORDER_PRIOR * np.abs(np.arange(len(pos[b]))[:, None] - t["screen_rank"][None]))
         out.append(linear_sum_assignment(cost))
     return out
 

@@ -61,7 +61,8 @@ def render_rays(model, o, d, near, far, train=True):
         t = t.expand(o.shape[0], SAMPLES)
     pts = o[:, None] + d[:, None] * t[..., None]
     sigma, rgb = model(pts)
-    delta = torch.cat([t[:, 1:] - t[:, :-1], torch.full_like(t[:, :1], 1e3)], 1)
+    # the last sample's interval is a regular one: an infinite one would make every ray opaque
+    delta = torch.cat([t[:, 1:] - t[:, :-1], torch.full_like(t[:, :1], (far - near) / SAMPLES)], 1)
     alpha = 1 - torch.exp(-sigma * delta)
     trans = torch.cumprod(torch.cat([torch.ones_like(alpha[:, :1]), 1 - alpha + 1e-10], 1), 1)[:, :-1]
     w = alpha * trans
@@ -122,9 +123,12 @@ def nerf_rows(scenes, view_counts=(1, 4, 40)) -> dict:
                                dtype=torch.float32)
             with torch.no_grad():
                 sigma, _ = model(pts)
-            occ_n = (1 - torch.exp(-sigma * 0.25)).numpy() > 0.5
+            # density threshold: a sample interval would be more opaque than not; a surface
+            # shell is then filled (the inside of an opaque object is unconstrained by views)
+            from scipy import ndimage
+            occ_n = (1 - torch.exp(-sigma * (far - near) / SAMPLES)).numpy() > 0.5
             occ_g = occupancy(scene, lo, hi) < 0
-            occ_n = occ_n.reshape(occ_g.shape)
+            occ_n = ndimage.binary_fill_holes(occ_n.reshape(occ_g.shape))
             union = np.logical_or(occ_n, occ_g).sum()
             vols.append(float(np.logical_and(occ_n, occ_g).sum() / union) if union else 0.0)
             ious = []

@@ -57,11 +57,13 @@ def border_statistics_mask(rgb: np.ndarray) -> np.ndarray:
     h, w = rgb.shape[:2]
     b = max(2, min(h, w) // 20)
     bg = border_pixels(rgb, b)
-    mean = np.median(bg, 0)
-    dist_bg = np.linalg.norm(bg - mean, axis=1)
-    thresh = max(0.08, float(np.percentile(dist_bg, 95)) * 1.5)
     x = rgb.reshape(-1, 3)
-    mask = np.linalg.norm(x - mean, axis=1) > thresh
+    # a pixel is foreground when the border's colour distribution explains it badly:
+    # squared Mahalanobis distance beyond the chi-square(3) 99.9% point
+    mean, cov = bg.mean(0), np.cov(bg.T) + np.eye(3) * 4e-4
+    dx = x - mean
+    maha = np.einsum("ni,ij,nj->n", dx, np.linalg.inv(cov), dx)
+    mask = maha > 16.3
     for _ in range(2):
         if mask.sum() < 20 or (~mask).sum() < 20:
             break

@@ -57,12 +57,15 @@ def apply_effect(img: np.ndarray, mask: np.ndarray, effect: str, rng) -> np.ndar
     if effect == "clutter":
         import torch
         import torch.nn.functional as F
-        low = torch.tensor(rng.random((1, 3, 6, 6)), dtype=torch.float32)
+        # a muted room: smooth low-saturation colour field plus a few flat rectangles
+        low = torch.tensor(0.45 + 0.25 * rng.random((1, 3, 5, 5)), dtype=torch.float32)
         bg = F.interpolate(low, size=(h, w), mode="bilinear", align_corners=False)[0]
         bg = bg.permute(1, 2, 0).numpy() * 255
-        for _ in range(6):                  # a few flat rectangles, like furniture
+        for _ in range(6):
             x0, y0 = rng.integers(0, w), rng.integers(0, h)
-            bg[y0:y0 + rng.integers(8, h // 3), x0:x0 + rng.integers(8, w // 3)] = rng.random(3) * 255
+            tone = 0.3 + 0.4 * rng.random() + 0.1 * rng.random(3)
+            bg[y0:y0 + rng.integers(8, h // 3), x0:x0 + rng.integers(8, w // 3)] = tone * 255
+        bg = np.clip(bg + rng.normal(0, 4, bg.shape), 0, 255)
         return np.where(mask[..., None], img, bg.astype(np.uint8))
     if effect == "occlusion":
         ys, xs = np.nonzero(mask)

@@ -30,9 +30,11 @@ class TrainConfig:
     width: int = 16
     hidden: int = 512
     input_size: int = 64
+    extra_convs: int = 0
     threads: int = 2
     checkpoint_every: int = 200
     noise_prob: float = 0.3
+    permute_channels: bool = True
     log_every: int = 25
     extra: dict = field(default_factory=dict)
 
@@ -89,6 +91,22 @@ def batch_tensors(crops, descs, idx, rng=None, noise_prob=0.0, size=64):
         x = torch.where(noisy[:, None, None, None],
                         (x + torch.randn_like(x) * sigma[:, None, None, None]).clamp(0, 1), x)
     return x, torch.from_numpy(descs[idx]).float()
+
+
+def permute_channels(x, targets, rng):
+    """Swap colour channels of half the batch and of their colour labels (hues are uniform,
+    so this is the same distribution; shapes must then be recognised by form, not colour)."""
+    import itertools
+    perms = list(itertools.permutations(range(3)))
+    x = x.clone()
+    out = []
+    for b, t in enumerate(targets):
+        perm = perms[int(rng.integers(len(perms)))] if rng.random() < 0.5 else (0, 1, 2)
+        if perm != (0, 1, 2) and t["n"]:
+            x[b] = x[b, list(perm)]
+            t = dict(t, rgb=t["rgb"][:, list(perm)])
+        out.append(t)
+    return x, out
 
 
 def evaluate_loss(model, crops, descs, targets, idx, types):
@@ -156,13 +174,13 @@ def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=No
     val_idx = np.arange(len(crops) - n_val, len(crops))
     train_idx = np.arange(len(crops) - n_val)
     model = SlotCNN(ModelConfig(types=types, slots=cfg.slots, width=cfg.width, hidden=cfg.hidden,
-                                 input_size=cfg.input_size))
+                                 input_size=cfg.input_size, extra_convs=cfg.extra_convs))
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
     # warm-up then cosine, as a function of the step so a resumed run may extend `steps`
     warm = max(1, cfg.steps // 20)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: min(1.0, (s + 1) / warm) * (
         0.05 + 0.95 * 0.5 * (1 + np.cos(np.pi * min(1.0, s / max(cfg.steps, 1))))))
-    step, history = 0, []
+    step, history, best_val = 0, [], float("inf")
     ckpt = out / "checkpoint.pt"
     if resume and ckpt.exists():
         state = torch.load(ckpt, weights_only=False)
@@ -171,6 +189,7 @@ def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=No
             opt.load_state_dict(state["opt"])
             sched.load_state_dict(state["sched"])
             step, history = state["step"], state["history"]
+            best_val = min([h["val"] for h in history if "val" in h] + [float("inf")])
             rng = np.random.default_rng([cfg.seed, step])
     model.train()
     t0 = time.time()
@@ -178,7 +197,10 @@ def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=No
         check(cancel)
         idx = rng.choice(train_idx, cfg.batch, replace=False)
         x, d = batch_tensors(crops, descs, idx, rng, cfg.noise_prob, model.cfg.input_size)
-        loss, rep = set_loss(model.split(model(x, d)), [targets[i] for i in idx], types)
+        tg = [targets[i] for i in idx]
+        if cfg.permute_channels:
+            x, tg = permute_channels(x, tg, rng)
+        loss, rep = set_loss(model.split(model(x, d)), tg, types)
         opt.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 5.0)
@@ -196,14 +218,19 @@ def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=No
                         "types": list(types)}, ckpt)
             (out / "losses.json").write_text(json.dumps(history))
             plot_losses(history, out / "losses.png")
-            # usable weights at every checkpoint: a long run can be stopped and still ship
-            save_model(model, weights_path or out / "sdfnet_cnn.safetensors",
-                       {"train_config": asdict(cfg), "step": step, "val_loss": history[-1]["val"]})
+            # the weights file always holds the best validation loss so far (early stopping):
+            # a long run can be stopped and still ship, and overfitting never reaches the file
+            val = history[-1]["val"]
+            if val < best_val:
+                best_val = val
+                save_model(model, weights_path or out / "sdfnet_cnn.safetensors",
+                           {"train_config": asdict(cfg), "step": step, "val_loss": val})
             model.train()
     model.eval()
     weights = Path(weights_path) if weights_path else out / "sdfnet_cnn.safetensors"
-    save_model(model, weights, {"train_config": asdict(cfg), "train_seconds": time.time() - t0,
-                                "final_val_loss": history[-1].get("val")})
+    if not weights.exists():
+        save_model(model, weights, {"train_config": asdict(cfg), "step": step,
+                                    "val_loss": history[-1].get("val")})
     progress(1.0, "done")
     return {"weights": str(weights), "steps": step, "seconds": time.time() - t0,
-            "val_loss": history[-1].get("val"), "history": history}
+            "val_loss": best_val, "history": history}
