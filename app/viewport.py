@@ -99,7 +99,10 @@ class Viewport:
         self.stats = FrameStats()
         self.frames_drawn = 0
         self.error: Optional[str] = None
-        self.pixel_cost = None              # seconds per pixel, measured (for the adaptive scale)
+        # cost model, measured: seconds = fixed_cost + pixel_cost * pixels (llvmpipe has a
+        # per-draw overhead that dominates small frames, so one ratio would mislead)
+        self.pixel_cost: Optional[float] = None
+        self.fixed_cost = 0.0
         self._outline = None
         self.depth = None                   # a cached read of the data target (the grid uses it)
 
@@ -129,7 +132,10 @@ class Viewport:
             return 0.5                      # the very first frame: show the editor sooner
         if not (interacting and adaptive) or self.pixel_cost is None:
             return 1.0
-        want = self.target_seconds / max(self.pixel_cost * width * height, 1e-9)
+        budget = self.target_seconds - self.fixed_cost
+        if budget <= 0:
+            return self.MIN_SCALE
+        want = budget / max(self.pixel_cost * width * height, 1e-12)
         scale = math.sqrt(min(want, 1.0))
         # quantise so small cost jitter does not re-render at a slightly different size
         return max(self.MIN_SCALE, math.floor(scale * 20) / 20)
@@ -166,11 +172,21 @@ class Viewport:
         t.fbo.scissor = None
         self.error = self.renderer.error
 
+    SMALL = 40_000                          # frames below this many pixels teach the fixed cost
+
+    def predict(self, pixels: int) -> float:
+        return self.fixed_cost + (self.pixel_cost or 0.0) * pixels
+
     def _learn(self, seconds: float, pixels: int) -> None:
-        cost = seconds / pixels
         # a frame of a new structure includes the shader compile: do not learn from it
-        if self.pixel_cost is None or seconds < 2 * self.pixel_cost * pixels + 0.05:
-            self.pixel_cost = cost if self.pixel_cost is None else 0.5 * (self.pixel_cost + cost)
+        if self.pixel_cost is not None and seconds > 2 * self.predict(pixels) + 0.05:
+            return
+        if pixels < self.SMALL:
+            fixed = max(seconds - (self.pixel_cost or 0.0) * pixels, 0.0)
+            self.fixed_cost = 0.5 * (self.fixed_cost + fixed)
+            return
+        cost = max(seconds - self.fixed_cost, 0.1 * seconds) / pixels
+        self.pixel_cost = cost if self.pixel_cost is None else 0.5 * (self.pixel_cost + cost)
 
     def update(self, scene: Scene, camera, revision: int, width: int, height: int,
                interacting: bool = False, adaptive: bool = True, selected: Optional[int] = None) -> bool:
@@ -188,7 +204,7 @@ class Viewport:
                            settings=scene.settings, name=scene.name)
         visible = [i for i, s in enumerate(scene.shapes) if s.visible]
         outline = visible.index(selected) if selected in visible else None
-        estimate = (self.pixel_cost or 0.0) * w * h
+        estimate = self.predict(w * h) if self.pixel_cost is not None else 0.0
         progressive = (self.progressive and scale == 1.0 and self.front is not None
                        and estimate > 1.5 * self.BAND_SECONDS)
         if not progressive:
@@ -214,6 +230,7 @@ class Viewport:
                 self._draw(t, view_scene)
                 self._composite(t, outline)
                 self.ctx.finish()
+                self._learn(time.perf_counter() - t0, qw * qh)
                 self.stats = FrameStats(time.perf_counter() - t0, quick, qw, qh, 1)
                 self.frames_drawn += 1
                 self.depth = None
@@ -224,12 +241,13 @@ class Viewport:
         t0 = time.perf_counter()
         self._draw(t, view_scene, (y0, y1))
         self.ctx.finish()
-        spent += time.perf_counter() - t0
+        band_seconds = time.perf_counter() - t0
+        self._learn(band_seconds, w * (y1 - y0))
+        spent += band_seconds
         if band + 1 < bands:
             self._refine = (key, band + 1, bands, spent)
             return False
         self._composite(t, outline)
-        self._learn(spent, w * h)
         self.front, self.back = t, self.front
         self._refine = None
         self._shown(key, FrameStats(spent, scale, w, h, bands))
