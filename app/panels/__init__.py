@@ -79,6 +79,10 @@ def _status_bar(state, app, h) -> None:
     imgui.push_style_var(imgui.StyleVar_.window_padding, (8, 4))
     if imgui.begin("##status", None, flags)[0]:
         st = app.viewport.stats
+        running = [j for j in state.jobs.jobs if j.active]
+        if running:
+            imgui.text(f"{running[0].name}: {running[0].fraction:.0%}   |")
+            imgui.same_line()
         imgui.text(f"{state.title}   |   {len(state.scene.shapes)} shapes   |   "
                    f"viewport {st.width}x{st.height} ({st.scale:.0%}) {st.seconds * 1000:.0f} ms"
                    f"{' (refining)' if app.viewport.refining else ''}   |   "

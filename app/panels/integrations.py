@@ -143,6 +143,7 @@ def start_render(state, app, d) -> None:
     def done(job):
         if job.status == "done":
             job.summary = f"wrote {', '.join(job.result[:3])}" + (" ..." if len(job.result) > 3 else "")
+    app.select_tab = "Jobs"
     state.jobs.submit(f"render {w}x{h} x{views}",
                       lambda p, c: render_views(scene, path, w, h, views, p, c), done)
 
@@ -163,6 +164,7 @@ def start_export(state, app, d) -> None:
         if job.status == "done" and isinstance(job.result, dict):
             keys = [k for k in job.result if isinstance(job.result[k], (int, float, str, bool))][:8]
             job.summary = f"{path}: " + ", ".join(f"{k}={_short(job.result[k])}" for k in keys)
+    app.select_tab = "Jobs"
     state.jobs.submit(f"export {Path(path).name}", work, done)
 
 
@@ -200,6 +202,7 @@ def start_predict(state, app, image_path) -> None:
                                "message": message, "path": str(image_path), "texture": None}
         job.summary = f"{len(scene.shapes)} shapes, confidence {conf:.2f}" + (f": {message}" if message else "")
         app.viewport.invalidate()
+    app.select_tab = "Jobs"
     state.jobs.submit(f"image to model {Path(image_path).name}", work, done)
 
 
