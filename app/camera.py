@@ -68,7 +68,7 @@ def zoom(cam: Camera, wheel: float) -> Camera:
 
 
 def frame(cam: Camera, centre, radius: float) -> Camera:
-    """Look at a sphere so it fills about 80% of the view's height."""
+    """Look at a sphere so its silhouette fills about three quarters of the view's height."""
     centre = _vec(centre)
     radius = max(float(radius), 0.1) if math.isfinite(radius) else 5.0
     direction = _vec(cam.position) - _vec(cam.target)
