@@ -224,6 +224,24 @@ def scenario_gizmo_drag(app, out):
     yield from move(io, (x + w / 2, y + h / 2))
     yield from key(io, imgui.Key.e)
     r["gizmo_after_e"] = st.view.gizmo_op
+    # rotate: find a ring along the screen diagonal from the shape's centre, drag across it
+    s0 = st.scene.shapes[0]
+    c = cm.project(st.view.camera, s0.position, w, h)
+    ring = None
+    for dist in range(10, 220, 3):
+        p = (x + c[0] + dist * 0.7071, y + c[1] - dist * 0.7071)
+        yield from move(io, p)
+        if app.nav.gizmo_over:
+            ring = p
+            break
+    r["ring_found"] = ring is not None
+    if ring:
+        steps_before = len(st.history.undo_stack)
+        yield from drag(io, ring, (ring[0] + 50, ring[1] + 50), steps=8)
+        s1 = st.scene.shapes[0]
+        r["rotation_after"], r["position_after_rotate"] = list(s1.rotation), list(s1.position)
+        r["position_before_rotate"] = list(s0.position)
+        r["rotate_steps"] = len(st.history.undo_stack) - steps_before
     yield from key(io, imgui.Key.w)
     r["gizmo_after_w"] = st.view.gizmo_op
     # drag the first outliner row onto the third: the first shape goes last
@@ -311,6 +329,10 @@ def test_gizmo_drag_moves_shape_not_camera(display, tmp_path):
     assert r["position_after_orbit"] == pytest.approx(r["position_after"])
     assert np.linalg.norm(np.subtract(r["camera_after_orbit"], r["camera_after"])) > 0.5
     assert r["gizmo_after_e"] == "rotate" and r["gizmo_after_w"] == "translate"
+    assert r["ring_found"]
+    assert max(abs(a) for a in r["rotation_after"]) > 5.0          # degrees: it turned
+    assert r["position_after_rotate"] == pytest.approx(r["position_before_rotate"])
+    assert r["rotate_steps"] == 1
     before = r["order_before"]
     assert r["order_after"] == [before[1], before[2], before[0]]
     assert r["prompt_open"] and r["opened_by_prompt"] == "csg_union.csv"
