@@ -127,12 +127,13 @@ class Viewport:
             t = new
         return t
 
-    def choose_scale(self, width: int, height: int, interacting: bool, adaptive: bool) -> float:
+    def choose_scale(self, width: int, height: int, interacting: bool, adaptive: bool,
+                     budget_seconds: Optional[float] = None) -> float:
         if self.frames_drawn == 0 and adaptive:
             return 0.5                      # the very first frame: show the editor sooner
         if not (interacting and adaptive) or self.pixel_cost is None:
             return 1.0
-        budget = self.target_seconds - self.fixed_cost
+        budget = (budget_seconds or self.target_seconds) - self.fixed_cost
         if budget <= 0:
             return self.MIN_SCALE
         want = budget / max(self.pixel_cost * width * height, 1e-12)
@@ -221,8 +222,8 @@ class Viewport:
         if self._refine is None or self._refine[0] != key:
             bands = min(32, max(2, math.ceil(estimate / self.BAND_SECONDS)))
             self._refine = (key, 0, bands, 0.0)
-            # show the change at once at the interactive scale; the bands follow
-            quick = self.choose_scale(width, height, True, True)
+            # show the change at once at a reduced scale (a few drag frames' worth); bands follow
+            quick = self.choose_scale(width, height, True, True, budget_seconds=4 * self.target_seconds)
             if quick < 1.0:
                 qw, qh = max(1, round(width * quick)), max(1, round(height * quick))
                 t = self._target("front", qw, qh)

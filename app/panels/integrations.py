@@ -250,6 +250,7 @@ def draw_dialogs(state, app) -> None:
     d = dlg["render"]
     if d.open:
         imgui.set_next_window_size((380, 0), imgui.Cond_.first_use_ever)
+        imgui.set_next_window_pos((300, 80), imgui.Cond_.first_use_ever)
         keep, d.open = imgui.begin("Render image", d.open)
         if keep:
             _, (d.width, d.height) = imgui.input_int2("size", [d.width, d.height])
@@ -263,12 +264,17 @@ def draw_dialogs(state, app) -> None:
     d = dlg["mesh"]
     if d.open:
         imgui.set_next_window_size((400, 0), imgui.Cond_.first_use_ever)
+        imgui.set_next_window_pos((320, 260), imgui.Cond_.first_use_ever)
         keep, d.open = imgui.begin("Export mesh", d.open)
         if keep:
-            _, d.path = imgui.input_text("file (.obj .stl .ply .glb)", d.path)
-            _, d.resolution = imgui.input_int("grid resolution (0 = auto)", d.resolution)
-            _, d.voxel = imgui.input_float("voxel size (0 = auto)", d.voxel, 0.0, 0.0, "%.4f")
-            _, d.triangles = imgui.input_int("target triangles (0 = keep)", d.triangles)
+            imgui.push_item_width(-150)
+            _, d.path = imgui.input_text("file", d.path)
+            if imgui.is_item_hovered():
+                imgui.set_tooltip(".obj .stl .ply .glb")
+            _, d.resolution = imgui.input_int("resolution (0 auto)", d.resolution)
+            _, d.voxel = imgui.input_float("voxel (0 auto)", d.voxel, 0.0, 0.0, "%.4f")
+            _, d.triangles = imgui.input_int("triangles (0 keep)", d.triangles)
+            imgui.pop_item_width()
             _, d.sharp = imgui.checkbox("sharp features", d.sharp)
             _, d.report = imgui.checkbox("write quality report (.json)", d.report)
             if imgui.button("Export"):

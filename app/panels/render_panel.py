@@ -36,7 +36,7 @@ def draw(state, app) -> None:
     length = math.sqrt(sum(c * c for c in d)) or 1.0
     azimuth = math.degrees(math.atan2(d[0], d[2]))
     elevation = math.degrees(math.asin(max(-1.0, min(1.0, -d[1] / length))))
-    changed, (az, el) = _two("light azimuth / elevation", azimuth, elevation)
+    changed, (az, el) = _two("light az / el", azimuth, elevation)
     if changed:
         a, e = math.radians(az), math.radians(el)
         direction = (math.cos(e) * math.sin(a), -math.sin(e), math.cos(e) * math.cos(a))
