@@ -69,10 +69,9 @@ class JobRunner:
 
     def _work(self) -> None:
         while True:
-            try:
-                job = self._queue.get(timeout=5.0)
-            except queue.Empty:
-                return                       # idle: let the thread end; submit starts another
+            # the thread lives as long as the editor: a GL context a job made current here
+            # must find the same thread next time
+            job = self._queue.get()
             if job.cancel_token.is_set():
                 job.status, job.finished = CANCELLED, time.monotonic()
                 continue

@@ -223,3 +223,14 @@ def test_job_runner_progress_cancel_and_callback(state):
     job = state.jobs.submit("boom", lambda p, c: 1 / 0)
     state.jobs.wait(10)
     assert job.status == "failed" and "ZeroDivisionError" in job.error
+
+
+def test_jobs_run_on_one_thread_for_the_editors_lifetime(state):
+    """A GL context a job creates is current only on its thread: every job must get that one."""
+    import threading
+    names = []
+    for _ in range(2):
+        state.jobs.submit("where", lambda p, c: names.append(threading.get_ident()))
+        state.jobs.wait(10)
+        time.sleep(0.05)
+    assert len(names) == 2 and names[0] == names[1]
