@@ -39,7 +39,7 @@ const int SHADOW = 3;      // Inigo Quilez's improved soft shadow
 const int OCCLUSION = 4;   // five taps along the normal
 const int DONE = 5;
 const int BISECT_STEPS = 12;
-const int SHADOW_STEPS = 96;
+const int SHADOW_STEPS = 64;
 const int AO_TAPS = 5;
 
 vec3 sky(vec2 uv) {
@@ -108,7 +108,7 @@ void main() {
                 float e = sqrt(max(d * d - y * y, 0.0));
                 sha = min(sha, 16.0 * e / max(1e-4, st - y));
                 sph = d;
-                st += clamp(d, 0.005, 0.5);
+                st += clamp(d, 0.01, 0.5);
                 k++;
             }
             if (k >= SHADOW_STEPS || st > 40.0) next = u_ao != 0 ? OCCLUSION : DONE;
