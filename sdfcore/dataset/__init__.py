@@ -6,24 +6,28 @@
 
 Heavy modules (moderngl through the renderer, torch for ``SceneDataset``) load when used.
 """
-from .batch_render import render_batch
-from .generator import DatasetError, finalize, generate, load_options, parse_shard
-from .options import LIGHTING, OPTION_HELP, PRESETS, DatasetOptions, preset_options
-from .preview import dataset_grid, grid, preview_images
-from .sampling import image_name, sample_scene
-
 __all__ = ["DatasetOptions", "preset_options", "PRESETS", "LIGHTING", "OPTION_HELP", "sample_scene",
            "image_name", "render_batch", "generate", "finalize", "load_options", "parse_shard",
            "DatasetError", "SceneDataset", "FactorGrid", "FACTOR_NAMES", "preview_images",
            "grid", "dataset_grid"]
 
+# Where each name lives. They load on first use (PEP 562), so `import sdfcore.dataset` - which
+# every `sdfnet` start does for its subcommand - costs nothing: numpy, the GLSL codegen,
+# moderngl and torch come only with the functions that need them.
+_HOME = {
+    "render_batch": "batch_render",
+    "DatasetError": "generator", "finalize": "generator", "generate": "generator",
+    "load_options": "generator", "parse_shard": "generator",
+    "LIGHTING": "options", "OPTION_HELP": "options", "PRESETS": "options",
+    "DatasetOptions": "options", "preset_options": "options",
+    "dataset_grid": "preview", "grid": "preview", "preview_images": "preview",
+    "image_name": "sampling", "sample_scene": "sampling",
+    "SceneDataset": "torch_dataset", "FactorGrid": "factors", "FACTOR_NAMES": "factors",
+}
+
 
 def __getattr__(name):
-    # torch loads on first use of SceneDataset, not on `import sdfcore.dataset`
-    if name == "SceneDataset":
-        from .torch_dataset import SceneDataset
-        return SceneDataset
-    if name in ("FactorGrid", "FACTOR_NAMES"):
-        from . import factors
-        return getattr(factors, name)
-    raise AttributeError(f"module 'sdfcore.dataset' has no attribute {name!r}")
+    if name not in _HOME:
+        raise AttributeError(f"module 'sdfcore.dataset' has no attribute {name!r}")
+    import importlib
+    return getattr(importlib.import_module(f".{_HOME[name]}", __name__), name)
