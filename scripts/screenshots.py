@@ -1,10 +1,12 @@
-"""Makes every picture in screenshots/: renders of the bundled examples, then the editor's own.
+"""Makes every picture in screenshots/: example renders, the primitive sheet, the editor's own.
 
     .venv/bin/python scripts/screenshots.py
 """
 from __future__ import annotations
 
 import importlib
+import os
+import runpy
 import sys
 from pathlib import Path
 
@@ -43,9 +45,12 @@ def render_examples() -> list[Path]:
 
 
 def main() -> None:
+    os.chdir(ROOT)            # the editor's script writes relative to the repository
     OUT.mkdir(exist_ok=True)
     for p in render_examples():
         print(f"wrote {p.relative_to(ROOT)}")
+    sheet = runpy.run_path(str(ROOT / "examples" / "make_primitive_sheet.py"))
+    sheet["main"](["-o", str(OUT / "primitives.png")])
     try:
         editor = importlib.import_module("app.screenshots")
     except ModuleNotFoundError:
