@@ -263,6 +263,24 @@ def pack_shapes(scene: Scene) -> np.ndarray:
     return data
 
 
+def scene_bound(scene: Scene) -> tuple[float, float, float, float]:
+    """A sphere (x, y, z, r) holding every surface the scene can have; r = 0 when unbounded.
+
+    Subtracted shapes only remove and are left out; every other shape's bounding sphere is
+    included. Smooth blends can bulge past their shapes by k/4, and the hit test reaches a
+    little further, so the radius is padded by the largest k plus CULL_MARGIN.
+    """
+    spheres = [s.bounding_sphere() for s in scene.visible_shapes() if s.op != Op.SUBTRACT]
+    if not spheres or any(not math.isfinite(r) for _, r in spheres):
+        return (0.0, 0.0, 0.0, 0.0)
+    lo = np.min([c - r for c, r in spheres], axis=0)
+    hi = np.max([c + r for c, r in spheres], axis=0)
+    centre = (lo + hi) / 2
+    radius = max(float(np.linalg.norm(c - centre)) + r for c, r in spheres)
+    pad = max((s.blend for s in scene.visible_shapes()), default=0.0) * BLEND_SCALE + CULL_MARGIN
+    return (*(float(v) for v in centre), radius + pad)
+
+
 def step_scale(scene: Scene) -> float:
     """Under-relax the march where some distance in the scene is not exact."""
     inexact = any(s.primitive.kind != "exact" or s.blend > 0 for s in scene.visible_shapes())

@@ -147,6 +147,7 @@ class Renderer:
             "u_step_scale": codegen.step_scale(scene), "u_shadows": int(st.shadows),
             "u_ao": int(st.ambient_occlusion), "u_original_look": int(st.original_look),
             "u_sky_bottom": tuple(st.sky_bottom), "u_sky_top": tuple(st.sky_top),
+            "u_bound": codegen.scene_bound(scene),
         }
         for name, value in values.items():
             if name in prog:            # the compiler drops uniforms a program does not use

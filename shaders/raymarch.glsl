@@ -27,6 +27,7 @@ uniform int u_ao;
 uniform int u_original_look;
 uniform vec3 u_sky_bottom;
 uniform vec3 u_sky_top;
+uniform vec4 u_bound;           // a sphere (centre, radius) holding every surface; radius <= 0: none
 
 in vec2 v_uv;
 layout(location = 0) out vec4 f_colour;
@@ -61,9 +62,25 @@ void main() {
     bool hit = false;
     float t = 0.0, prev = 0.0, lo = 0.0, hi = 0.0, h = 0.0;
     vec3 p = ro, n = vec3(0.0, 1.0, 0.0), nsum = vec3(0.0);
-    float sha = 1.0, st = 0.02, sph = 1e10;
+    float sha = 1.0, st = 0.02, sph = 1e10, shadow_far = 40.0;
     float occ = 0.0, sca = 1.0;
     int budget = u_max_steps + BISECT_STEPS + 4 + SHADOW_STEPS + AO_TAPS + 2;
+
+    // Rays that miss the scene's bounding sphere cost nothing, and the rest march only through
+    // it: most pixels of a typical view are sky that would otherwise march out to u_max_dist.
+    float t_far = u_max_dist;
+    if (u_bound.w > 0.0) {
+        vec3 oc = ro - u_bound.xyz;
+        float b = dot(oc, rd);
+        float disc = b * b - (dot(oc, oc) - u_bound.w * u_bound.w);
+        if (disc < 0.0 || -b + sqrt(disc) < 0.0) {
+            f_colour = vec4(sky(v_uv), 1.0);
+            f_data = vec4(0.0, -1.0, 0.0, 0.0);
+            return;
+        }
+        t = max(0.0, -b - sqrt(disc));
+        t_far = min(t_far, -b + sqrt(disc));
+    }
 
     for (int it = 0; it < budget; it++) {
         // the point this iteration samples, by phase
@@ -89,7 +106,7 @@ void main() {
                 prev = t;
                 t += d * u_step_scale;
                 steps++;
-                if (t > u_max_dist || steps >= u_max_steps) next = DONE;
+                if (t > t_far || steps >= u_max_steps) next = DONE;
             }
         } else if (phase == BISECT) {
             float m = 0.5 * (lo + hi);
@@ -111,7 +128,7 @@ void main() {
                 st += clamp(d, 0.01, 0.5);
                 k++;
             }
-            if (k >= SHADOW_STEPS || st > 40.0) next = u_ao != 0 ? OCCLUSION : DONE;
+            if (k >= SHADOW_STEPS || st > shadow_far) next = u_ao != 0 ? OCCLUSION : DONE;
         } else if (phase == OCCLUSION) {
             float hh = 0.02 + 0.15 * float(k);
             occ += (hh - d) * sca;
@@ -120,6 +137,11 @@ void main() {
         }
         if (next != phase) {
             if (next == NORMAL) { p = ro + rd * t; h = 5e-4 * max(1.0, t); nsum = vec3(0.0); }
+            if (next == SHADOW && u_bound.w > 0.0) {
+                vec3 oc = p - u_bound.xyz;
+                float b = dot(oc, tl);
+                shadow_far = min(40.0, -b + sqrt(max(b * b - dot(oc, oc) + u_bound.w * u_bound.w, 0.0)));
+            }
             k = 0;
             phase = next;
         }

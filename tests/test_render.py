@@ -136,3 +136,29 @@ def test_leading_intersect_leaves_nothing_as_in_the_original(renderer):
     legacy = renderer.render(Scene([Shape.of(2, op=Op.SUBTRACT_REVERSED)]), 64, 64)
     plain = renderer.render(Scene([Shape.of(2)]), 64, 64)
     assert np.array_equal(legacy.mask, plain.mask)     # shape minus nothing is the shape
+
+
+def test_scene_bounding_sphere_changes_no_pixel(gl_ctx, monkeypatch):
+    """Marching only inside the scene's bounding sphere is an optimisation, not an approximation."""
+    scene = Scene([Shape.of(13, slots={"a": 1.2}, position=(-1, 0, 0), rgb=(0.2, 0.4, 0.9)),
+                   Shape.of(2, slots={"a": 1.0}, position=(1.2, 0.5, 0), blend=0.93),
+                   Shape.of(0, slots={"a": 0.5, "b": 3.0}, op=Op.SUBTRACT),
+                   Shape.of(6, position=(0, 2.5, 0), blend=0.5)])
+    bounded = Renderer(gl_ctx).render(scene, 200, 150)
+    monkeypatch.setattr(codegen, "scene_bound", lambda s: (0.0, 0.0, 0.0, 0.0))
+    unbounded = Renderer(gl_ctx).render(scene, 200, 150)
+    assert bounded.mask.sum() > 1500
+    assert (bounded.mask != unbounded.mask).sum() <= 2
+    diff = np.abs(bounded.colour.astype(int) - unbounded.colour.astype(int)).max(-1)
+    assert (diff > 8).mean() < 0.003
+
+
+def test_scene_bound_encloses_every_shape_and_ignores_subtraction():
+    scene = Scene([Shape.of(2, slots={"a": 1.0}, position=(3, 0, 0)),
+                   Shape.of(2, slots={"a": 1.0}, position=(-3, 0, 0), blend=0.5),
+                   Shape.of(2, slots={"a": 9.0}, op=Op.SUBTRACT)])
+    x, y, z, r = codegen.scene_bound(scene)
+    for c in ((3, 0, 0), (-3, 0, 0)):
+        assert math.dist((x, y, z), c) + 1.0 <= r
+    assert r < 9.0                                  # the subtracted sphere does not count
+    assert codegen.scene_bound(Scene([Shape.of(8)]))[3] == 0.0   # a plane: unbounded
