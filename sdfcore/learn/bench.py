@@ -53,9 +53,11 @@ def _summary(rows: list[dict]) -> dict:
     times = [r["time"] for r in rows]
     out = {"n": len(rows), "time_median": float(np.median(times)), "time_p90": float(np.percentile(times, 90))}
     for k in ("type_acc", "count_exact", "vol_iou", "chamfer_l1", "novel_iou", "input_iou", "psnr",
-              "ssim", "cnn_time", "confidence", "low_confidence"):
+              "ssim", "confidence", "low_confidence"):
         if any(k in r for r in rows):
             out[k] = _nanmean([r.get(k) for r in rows])
+    if any("cnn_time" in r for r in rows):      # the forward alone: median, like the time
+        out["cnn_time"] = float(np.nanmedian([r.get("cnn_time", math.nan) for r in rows]))
     return out
 
 
@@ -241,7 +243,7 @@ def machine() -> str:
 
 def run_accuracy_bench(per_stratum=60, strata=None, budgets=(0.5, 2.0), refine_scenes=12,
                        nerf_scenes=3, out_dir="docs", weights=None, progress=None, cancel=None,
-                       json_path=None):
+                       json_path=None, bottle=True):
     import torch
     from ..jobs import check, no_progress
     progress = progress or no_progress
@@ -283,10 +285,21 @@ def run_accuracy_bench(per_stratum=60, strata=None, budgets=(0.5, 2.0), refine_s
         if json_path:
             Path(json_path).write_text(json.dumps({"machine": machine(), "results": results,
                                                    "per_stratum": per_stratum}, indent=1))
+    bottle_text = ""
+    if bottle:
+        from . import bottle_baseline
+        progress(0.98, "bottle baseline")
+        b = bottle_baseline.run()
+        bottle_text = ("\n\n## The first paper's experiment: AlexNet-like CNN on bottles\n\n"
+                       + bottle_baseline.__doc__.split("\n\n", 1)[1].strip() + "\n\n"
+                       + f"{b['train']} training / {b['test']} test images, {b['epochs']} epochs, "
+                       f"training {b['train_seconds']:.0f} s, {b['ms_per_image']:.1f} ms per image "
+                       "(batch 100).\n\n" + bottle_baseline.table(b))
     chart(results, out / "accuracy_chart.png")
     text = (HEADER + f"\nMachine: {machine()}; the machine was shared with other jobs. "
             f"Bench wall time {time.time() - t0:.0f} s, {per_stratum} scenes per stratum.\n\n"
-            "## Goals\n\n" + goals(results) + "\n\n## Per stratum\n" + table(results))
+            "## Goals\n\n" + goals(results) + "\n\n## Per stratum\n" + table(results)
+            + bottle_text)
     from ..io_utils import atomic_write_text
     atomic_write_text(out / "accuracy.md", text + "\n")
     progress(1.0, "done")

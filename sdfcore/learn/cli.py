@@ -40,6 +40,7 @@ def register(sub) -> None:
     a.add_argument("--out", default="docs", help="folder for accuracy.md, accuracy_chart.png, JSON")
     a.add_argument("--weights", help="safetensors file (default: the shipped model)")
     a.add_argument("--json", help="also write the raw results as JSON here")
+    a.add_argument("--no-bottle", action="store_true", help="skip the paper-1 bottle baseline")
     a.set_defaults(func=_bench_accuracy)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
@@ -92,5 +93,5 @@ def _bench_accuracy(args) -> int:
     run_accuracy_bench(per_stratum=args.per_stratum, strata=strata, budgets=budgets,
                        refine_scenes=args.refine_scenes, nerf_scenes=args.nerf_scenes,
                        out_dir=args.out, weights=args.weights, progress=TextProgress("bench"),
-                       json_path=args.json)
+                       json_path=args.json, bottle=not args.no_bottle)
     return 0

@@ -6,6 +6,9 @@ import numpy as np
 from ..scene import Op, Scene
 
 EXIST_THRESHOLD = 0.5
+# Two slots closer than this (world units) describe one shape: keep the more certain one.
+# Dataset positions are uniform in a 2-unit cube, so real pairs this close are ~1% of pairs.
+NMS_DISTANCE = 0.3
 
 
 def dataset_look(scene: Scene) -> Scene:
@@ -22,7 +25,13 @@ def decode_fields(fields: dict, types, b: int = 0, max_shapes: int | None = None
     ex = 1 / (1 + np.exp(-fields["exist"][b].detach().numpy()))
     type_p = fields["type"][b].detach().softmax(-1).numpy()
     op_p = fields["op"][b].detach().softmax(-1).numpy()
-    keep = [k for k in np.argsort(-ex) if ex[k] >= threshold] or [int(np.argmax(ex))]
+    pos = fields["pos"][b].detach().numpy()
+    keep = []
+    for k in np.argsort(-ex):
+        if ex[k] < threshold and keep:
+            break
+        if all(np.linalg.norm(pos[k] - pos[j]) >= NMS_DISTANCE for j in keep):
+            keep.append(int(k))
     if max_shapes is not None:
         keep = keep[:max(1, int(max_shapes))]
     order = fields["order"][b].detach().numpy()
