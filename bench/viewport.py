@@ -103,6 +103,8 @@ def measure_progressive(vp: Viewport, scene: Scene, w: int, h: int) -> dict:
         vp.update(scene, cam, 5000, w, h)
         times.append(time.perf_counter() - t0)
     vp.progressive = False
+    if not times:          # the first update already drew the whole frame: nothing to refine
+        return {"best": 0.0, "scale": 1.0, "bands": 0, "total": 0.0}
     return {"best": max(times), "scale": 1.0, "bands": len(times), "total": sum(times)}
 
 
@@ -157,6 +159,8 @@ def main(argv=None) -> int:
     print("shader compile (s): " + ", ".join(f"{k} {v:.2f}" for k, v in compiles.items()) + "\n")
     print(f"{'scene':16s} {'mode':15s} {'frame ms':>9s} {'fps':>6s} {'res scale':>9s}  pixels")
     for label, mode, t, scale in rows:
+        if t <= 0:          # a band count of 0: the frame needed no refinement
+            continue
         print(f"{label:16s} {mode:15s} {t * 1000:9.1f} {1 / t:6.1f} {scale:9.0%}  "
               f"{round(w * scale)}x{round(h * scale)}")
     print("(still, N bands: the editor's UI frame while it refines = the slowest band)")
