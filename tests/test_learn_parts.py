@@ -81,7 +81,7 @@ def test_a_few_training_steps_reduce_the_loss(small_set):
         opt.zero_grad()
         loss.backward()
         opt.step()
-        losses.append(float(loss))
+        losses.append(loss.item())
     assert losses[-1] < 0.7 * losses[0]
 
 

@@ -185,9 +185,10 @@ def chart(results: dict, path) -> None:
                                 xytext=(4, 4), textcoords="offset points")
         ax.set_xscale("log")
         ax.set_xlabel("time per image, s (log; median, batch 1, 2-core CPU)")
-        ax.set_ylabel("accuracy: volumetric IoU (filled), novel-view silhouette IoU (hollow)")
+        ax.set_ylabel("IoU")
         ax.set_ylim(0, 1)
-        ax.set_title(f"held-out: {name}")
+        ax.set_title(f"held-out {name}: filled = volumetric IoU, hollow = novel-view silhouette IoU",
+                     fontsize=9)
         ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     with atomic_path(path) as tmp:

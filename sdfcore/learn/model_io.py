@@ -20,6 +20,9 @@ def save_model(model, path, extra: dict | None = None) -> None:
     state = {k: v.detach().contiguous().clone() for k, v in model.state_dict().items()}
     with atomic_path(path) as tmp:
         save_file(state, str(tmp), metadata=meta)
+    # safetensors recreates the temporary with owner-only permissions; weights are not secret
+    import os
+    os.chmod(path, 0o644)
 
 
 _CACHE: dict = {}

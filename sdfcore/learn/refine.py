@@ -24,6 +24,11 @@ RES = 40
 STEPS = 24
 PRUNE_EPS = 0.01
 COLOUR_WEIGHT = 0.5
+# One view cannot tell size from distance: a silhouette fit alone may drift along the view ray
+# (the bench saw volumetric IoU fall from 0.5 s to 2 s of fitting while the silhouette got
+# better). A pull towards the start's positions (weight per squared unit) was tried at 0.2 and
+# 1.0 on 10 + 10 held-out scenes without a clear gain (within noise), so it is off by default.
+POSITION_PRIOR = 0.0
 LOW_PROB = 0.6
 
 
@@ -103,6 +108,7 @@ def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: floa
     best, best_score = scene, math.inf
     end = time.perf_counter() + seconds
     step_cost = 0.0
+    start_pos = st.position.detach().clone()
     while True:
         check(cancel)
         t = time.perf_counter()
@@ -113,6 +119,7 @@ def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: floa
         # stop when the next step would overrun the budget (steps cost ~ a forward + backward)
         if time.perf_counter() + 2 * step_cost >= end or not torch.isfinite(loss):
             break
+        loss = loss + POSITION_PRIOR * ((st.position - start_pos) ** 2).sum(-1).mean()
         loss.backward()
         for p in st.parameters():
             if p.grad is not None:
