@@ -75,16 +75,12 @@ def score_scenes(preds, gts, images, times, extra=None) -> list[dict]:
         r = {"time": times[i], "type_acc": type_accuracy(preds[i], gts[i]),
              "count_exact": float(len(preds[i].shapes) == len(gts[i].shapes)),
              "novel_iou": novel[i], "input_iou": iou(pm[i], gm[i]) if preds[i].shapes else 0.0,
-             "psnr": S_psnr(pc[i], gc[i], psnr), "ssim": ssim(pc[i], gc[i])}
+             "psnr": psnr(pc[i], gc[i]), "ssim": ssim(pc[i], gc[i])}
         r.update(volume_metrics(preds[i], gts[i]))
         if extra:
             r.update(extra[i])
         rows.append(r)
     return rows
-
-
-def S_psnr(a, b, fn):
-    return fn(a, b)
 
 
 def run_cnn(stratum_data, weights=None, max_shapes=None):

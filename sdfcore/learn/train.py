@@ -34,6 +34,8 @@ class TrainConfig:
     threads: int = 2
     checkpoint_every: int = 200
     noise_prob: float = 0.3
+    extra_data_seeds: tuple[int, ...] = ()   # more training images: `extra_images` per seed
+    extra_images: int = 0
     permute_channels: bool = True
     log_every: int = 25
     extra: dict = field(default_factory=dict)
@@ -50,8 +52,9 @@ def load_config(path) -> TrainConfig:
     unknown = set(data) - known
     if unknown:
         raise ValueError(f"{path}: unknown train config keys {sorted(unknown)}; known {sorted(known)}")
-    if "operations" in data:
-        data["operations"] = tuple(data["operations"])
+    for key in ("operations", "extra_data_seeds"):
+        if key in data:
+            data[key] = tuple(data[key])
     return TrainConfig(**data)
 
 
@@ -62,18 +65,30 @@ def targets_for(scenes, types):
 
 
 def _load_or_make_data(cfg: TrainConfig, out: Path, progress, cancel):
-    path = out / "data.npz"
-    opts = cfg.dataset_options(cfg.data_seed)
+    """(crops, descriptors, scenes): the main set (its last val_images are validation) after
+    the extra sets, each cached in OUT as data.npz / data_<seed>.npz."""
+    parts = [_load_or_make_part(cfg, out, seed, cfg.extra_images, f"data_{seed}.npz",
+                                progress, cancel) for seed in cfg.extra_data_seeds]
+    parts.append(_load_or_make_part(cfg, out, cfg.data_seed, cfg.train_images + cfg.val_images,
+                                    "data.npz", progress, cancel))
+    return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+            [s for p in parts for s in p[2]])
+
+
+def _load_or_make_part(cfg: TrainConfig, out: Path, seed: int, count: int, name: str,
+                       progress, cancel):
+    path = out / name
+    opts = cfg.dataset_options(seed)
     if path.exists():
         z = np.load(path, allow_pickle=False)
         if z["options"].item() == json.dumps(opts.to_dict(), sort_keys=True) and \
-                len(z["crops"]) == cfg.train_images + cfg.val_images:
+                len(z["crops"]) == count:
             from ..dataset import sample_scene
             scenes = [sample_scene(opts.replace(size=int(z["indices"].max()) + 1), int(k))
                       for k in z["indices"]]
             return z["crops"], z["descriptors"], scenes
     from .data import make_set
-    s = make_set(opts, cfg.train_images + cfg.val_images, progress=progress, cancel=cancel)
+    s = make_set(opts, count, progress=progress, cancel=cancel)
     np.savez(path, crops=s["crops"], descriptors=s["descriptors"], indices=s["indices"],
              options=np.array(json.dumps(opts.to_dict(), sort_keys=True)))
     return s["crops"], s["descriptors"], s["scenes"]
