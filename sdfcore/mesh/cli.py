@@ -4,6 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+
 def register(sub) -> None:
     p = sub.add_parser(
         "export", help="mesh a scene CSV: OBJ/PLY/STL/GLB with colours and a quality report",
