@@ -176,7 +176,8 @@ class Scene:
 
     def structure_key(self) -> str:
         """Hash of what the generated shader depends on; parameter edits leave it unchanged."""
-        parts = [f"{s.index}:{int(s.op)}:{int(s.blend > 0)}:{int(math.isfinite(s.bounding_sphere()[1]))}"
+        # blend is not structural: the operations branch on k = 0 at run time
+        parts = [f"{s.index}:{int(s.op)}:{int(math.isfinite(s.bounding_sphere()[1]))}"
                  for s in self.visible_shapes()]
         return hashlib.sha1(";".join(parts).encode()).hexdigest()[:16]
 

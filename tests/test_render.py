@@ -66,6 +66,7 @@ def test_parameter_edit_does_not_recompile(gl_ctx):
     scene.shapes[0].dims = (3.0,) + scene.shapes[0].dims[1:]
     scene.shapes[1].position = (1, 1, 1)
     scene.shapes[1].hsv = (0.5, 1, 1)
+    scene.shapes[1].blend = 0.7           # hard to smooth is a uniform too
     r.render(scene, 64, 64)
     assert r.compiles == 1
     scene.shapes[1].op = Op.SUBTRACT
