@@ -14,11 +14,10 @@ from importlib import resources
 import numpy as np
 
 from . import primitives as prims
-from .scene import BLEND_SCALE, OP_FUNCTIONS, Op, Scene, Shape
+from .scene import BLEND_SCALE, EMPTY, OP_FUNCTIONS, Op, Scene, Shape
 
 GLSL_VERSION = "#version 330 core\n"
 FLOATS_PER_SHAPE = 36         # mat4 inv, vec4 dims[3], vec4 col (rgb, k), vec4 bound (centre, r)
-EMPTY = 1e3                   # the accumulator's start: the original's 1000, "nothing here"
 CULL_MARGIN = 0.25            # world units: within it of a shape, culling changes nothing
 
 VERTEX_SOURCE = GLSL_VERSION + """
@@ -116,7 +115,7 @@ def _shape_code(i: int, s: Shape, with_colour: bool, cull: bool) -> str:
         fold.append(f"if (r.y > 0.5) id = {float(i):.1f};")
     head = f"    // {i}: {p.name}, {op.name.lower()}"
     if not cull:
-        return "\n    ".join([head.strip(), exact] + fold).replace("// ", "    // ", 1)
+        return "\n    ".join([head, exact] + fold)
     lines = [head, f"    bd = length(p - u_shapes[{i}].bound.xyz) - u_shapes[{i}].bound.w;"]
     if op == Op.UNION:
         # Beyond margin + k the bounding sphere is a cheap lower bound that neither reads as a

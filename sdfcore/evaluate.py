@@ -14,9 +14,8 @@ import torch
 
 from . import primitives as prims
 from . import ops_torch, sdf_torch
-from .scene import BLEND_SCALE, OP_FUNCTIONS, Op, Scene, Shape, rgb_to_hsv
+from .scene import BLEND_SCALE, EMPTY, OP_FUNCTIONS, Op, Scene, Shape, rgb_to_hsv
 
-EMPTY = 1e3     # as codegen.EMPTY: the accumulator's start
 
 
 @dataclass

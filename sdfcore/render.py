@@ -111,7 +111,7 @@ class Renderer:
             self._vao_cache[id(prog)] = vao
         return vao
 
-    def _fbo(self, width: int, height: int, components: int = 4):
+    def _fbo(self, width: int, height: int):
         key = (width, height)
         if key not in self._fbos:
             colour = self.ctx.texture((width, height), 4)
@@ -155,9 +155,7 @@ class Renderer:
 
     def draw(self, scene: Scene, fbo, width: int, height: int) -> Scene:
         """Draw into any framebuffer (the editor passes its own); returns the scene drawn."""
-        prog, drawn = self.program_for(scene)
-        if drawn is not scene:
-            scene = drawn          # compile failed: show the last good structure
+        prog, scene = self.program_for(scene)     # after a failed compile: the last good scene
         self.set_uniforms(prog, scene, width, height)
         ubo = self._upload_shapes(self.ctx, prog, scene)
         fbo.use()

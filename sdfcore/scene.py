@@ -27,6 +27,9 @@ from . import primitives as prims
 # visibly increasing, never swallowing a shape.
 BLEND_SCALE = 2.0
 
+# The fold's starting value, "nothing here" (the original's 1000): GLSL and torch both start from it.
+EMPTY = 1e3
+
 
 class Op(IntEnum):
     UNION = 0
@@ -93,24 +96,29 @@ class Shape:
     def rotation_matrix(self) -> np.ndarray:
         return euler_matrix(self.rotation)
 
+    def _local_box(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The primitive's local AABB, or None when it is unbounded."""
+        lo, hi = (np.asarray(v, float) for v in self.primitive.bounds(self.dims))
+        return (lo, hi) if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) else None
+
     def world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned world box around the shape (inf where the primitive is unbounded)."""
-        lo, hi = self.primitive.bounds(self.dims)
-        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-        if not np.all(np.isfinite(lo)) or not np.all(np.isfinite(hi)):
+        box = self._local_box()
+        if box is None:
             return np.full(3, -np.inf), np.full(3, np.inf)
-        r = np.abs(self.rotation_matrix())
+        lo, hi = box
+        rot = self.rotation_matrix()
         centre, half = (lo + hi) / 2, (hi - lo) / 2
-        c = self.rotation_matrix() @ centre + np.asarray(self.position, float)
-        h = r @ half
+        c = rot @ centre + np.asarray(self.position, float)
+        h = np.abs(rot) @ half
         return c - h, c + h
 
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
         """World centre and radius enclosing the shape; radius inf when unbounded."""
-        lo, hi = self.primitive.bounds(self.dims)
-        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-        if not np.all(np.isfinite(lo)) or not np.all(np.isfinite(hi)):
+        box = self._local_box()
+        if box is None:
             return np.asarray(self.position, float), math.inf
+        lo, hi = box
         centre = (lo + hi) / 2
         radius = float(np.linalg.norm((hi - lo) / 2))
         return self.rotation_matrix() @ centre + np.asarray(self.position, float), radius

@@ -25,10 +25,9 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from ..scene import BLEND_SCALE, Op, Scene, SceneError
+from ..scene import BLEND_SCALE, EMPTY, Op, Scene, SceneError
 
 CHUNK = 1 << 16        # points per evaluator call: small enough for the CPU caches
-EMPTY_FILL = 1e3       # as evaluate.EMPTY: the value of a fold with nothing left in it
 
 
 @contextmanager
@@ -221,7 +220,7 @@ class SceneField:
             if not len(sel):
                 continue
             if not kept:
-                out[sel] = EMPTY_FILL
+                out[sel] = EMPTY
                 continue
             out[sel] = self._run(self.subset(kept) if len(kept) < len(self.shapes) else self.st,
                                  points[sel])
