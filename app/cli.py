@@ -10,6 +10,9 @@ def register(sub) -> None:
                        description="Edit a scene: viewport with gizmo and picking, outliner, "
                                    "inspector, undo/redo, autosave, background jobs.")
     p.add_argument("scene", nargs="?", help="scene CSV to open (default: a new scene)")
+    p.add_argument("--image", default=None, metavar="NAME|K",
+                   help="for a CSV of many images (a dataset's): which one to open, by its filename "
+                        "column or position (default: the first; File > Image switches)")
     p.add_argument("--screenshot", metavar="OUT.png",
                    help="scripted mode: render the full editor, save the window to OUT.png, quit "
                         "(works without a display through EGL)")
@@ -41,5 +44,7 @@ def cmd_edit(args) -> int:
     def setup(app):
         if args.select is not None:
             app.state.select(args.select)
-    return run_editor(args.scene, frames=frames, screenshot=args.screenshot, size=_size(args.size),
+    if args.image is not None and not args.scene:
+        raise SystemExit("sdfnet edit: --image needs a scene CSV")
+    return run_editor(args.scene, frames=frames, image=args.image, screenshot=args.screenshot, size=_size(args.size),
                       setup=setup)

@@ -123,8 +123,12 @@ class EditorApp:
         self.state.screenshot_request = str(path)
         self.poke()
 
-    def open_file(self, path) -> None:
-        if self.state.open(path):
+    def open_file(self, path, image=None) -> None:
+        if self.state.open(path, image):
+            self.viewport.invalidate()
+
+    def open_image(self, image) -> None:
+        if self.state.open_image(image):
             self.viewport.invalidate()
 
     def drop_files(self, paths) -> None:

@@ -22,18 +22,43 @@ def state_dir() -> Path:
     return path
 
 
-def load(path) -> Scene:
+def load(path, image=None) -> Scene:
+    return load_document(path, image)[0]
+
+
+def load_document(path, image=None) -> tuple[Scene, list[str]]:
+    """One image's scene and the names of every image the file holds (a dataset CSV holds many).
+
+    `image` is a name from the CSV's filename column, a position, or None for the first."""
     from sdfcore import csvio
-    scene = csvio.read_scene(path)
-    return scene.validate()
+    scenes = csvio.read_scenes(path)
+    if not scenes:
+        raise SceneError(f"{path} holds no shapes")
+    names = list(scenes)
+    scene = csvio.read_scene(path, image) if image is not None else scenes[names[0]]
+    return scene.validate(), names
 
 
-def save(path, scene: Scene) -> None:
+def save(path, scene: Scene, replace_image: Optional[str] = None) -> None:
+    """Write `scene`; with `replace_image`, the file keeps its other images and only that one
+    (a row group of a multi-image CSV) is replaced, in place and in order, atomically."""
     from sdfcore import csvio
     path = Path(path)
     if path.suffix.lower() != ".csv":
         raise SceneError(f"{path}: scenes are saved as .csv")
-    csvio.write_scene(path, scene, filename=scene.name or path.with_suffix(".png").name)
+    name = scene.name or path.with_suffix(".png").name
+    if replace_image is not None and path.exists():
+        scenes = csvio.read_scenes(path)
+        if replace_image in scenes and len(scenes) > 1:
+            merged = {}
+            for key, other in scenes.items():
+                if key == replace_image:
+                    merged[name] = scene
+                elif key != name:
+                    merged[key] = other
+            csvio.write_scenes(path, merged)
+            return
+    csvio.write_scene(path, scene, filename=name)
 
 
 def _ensure(folder: Path) -> Path:

@@ -57,6 +57,8 @@ class EditorState:
         self.recovery_offer: Optional[Path] = None
         self.screenshot_request: Optional[str] = None
         self.image_overlay = None            # (image HxWx3 uint8, mask HxW bool, info) from predict
+        self.images: list[str] = []          # every image the open file holds (a dataset CSV: many)
+        self.image: Optional[str] = None     # which of them is being edited
 
     # --- scene edits ------------------------------------------------------------------------
     def push(self, cmd: Command, continuous: bool = False) -> None:
@@ -176,33 +178,54 @@ class EditorState:
         self.saved_position = self.autosaved_position = 0
         self.selection = 0 if scene.shapes else None
         self.view.camera = copy.deepcopy(scene.camera)
+        self.images, self.image = [], None
         self.revision += 1
 
     def new(self) -> None:
         self.replace_scene(default_scene(), None)
         self.status = "new scene"
 
-    def open(self, path) -> bool:
+    def open(self, path, image=None) -> bool:
+        """Open a CSV; for a file of many images, `image` (name or position) picks one."""
         try:
-            scene = files.load(path)
+            scene, names = files.load_document(path, image)
         except (SceneError, OSError) as e:
             self.error = f"Could not open {path}:\n{e}"
             return False
         self.replace_scene(scene, Path(path))
+        self.images = names
+        self.image = scene.name if scene.name in names else names[0]
         files.add_recent(self.state_dir, Path(path))
-        self.status = f"opened {path}"
+        where = f" (image {self.image}, {names.index(self.image) + 1} of {len(names)})" \
+            if len(names) > 1 else ""
+        self.status = f"opened {path}{where}"
         return True
+
+    def open_image(self, image) -> bool:
+        """Switch to another image of the open multi-image file (the caller guards unsaved edits)."""
+        if self.path is None:
+            return False
+        return self.open(self.path, image)
 
     def save(self, path=None) -> bool:
         target = Path(path) if path else self.path
         if target is None:
             self.error = "No file name: use Save as"
             return False
+        same_file = self.path is not None and target.resolve() == self.path.resolve()
+        # Saving back into the file it came from keeps that file's other images (a dataset CSV,
+        # also after a crash recovery, which knows the path but not the image list).
+        keep_others = (self.image or self.scene.name) if same_file else None
         try:
-            files.save(target, self.scene)
+            files.save(target, self.scene, replace_image=keep_others)
         except (SceneError, OSError) as e:
             self.error = f"Could not save {target}:\n{e}"
             return False
+        if not same_file:
+            self.images, self.image = [], None
+        elif self.image is not None and self.scene.name:
+            self.images = [self.scene.name if n == self.image else n for n in self.images]
+            self.image = self.scene.name
         self.path = target
         self.saved_position = self.history.position()
         files.add_recent(self.state_dir, target)

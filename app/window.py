@@ -135,7 +135,8 @@ def run_editor(path: Optional[str] = None, *, frames: Optional[int] = None,
                screenshot: Optional[str] = None, size=(1280, 800),
                script: Optional[Callable[[EditorApp], Iterator]] = None,
                state_dir: Optional[str] = None, headless: Optional[bool] = None,
-               setup: Optional[Callable[[EditorApp], None]] = None) -> int:
+               setup: Optional[Callable[[EditorApp], None]] = None,
+               image=None) -> int:
     t0 = time.perf_counter()
     scripted = frames is not None or screenshot is not None or script is not None
     if headless is None:
@@ -159,7 +160,7 @@ def run_editor(path: Optional[str] = None, *, frames: Optional[int] = None,
     wnd.config = config
     app.window = config
     if path:
-        if not state.open(path):
+        if not state.open(path, image):
             print(f"sdfnet edit: {state.error}", file=sys.stderr)
             if scripted:
                 return 2

@@ -234,3 +234,37 @@ def test_jobs_run_on_one_thread_for_the_editors_lifetime(state):
         state.jobs.wait(10)
         time.sleep(0.05)
     assert len(names) == 2 and names[0] == names[1]
+
+
+def test_multi_image_csv_opens_any_image_and_save_keeps_the_others(tmp_path):
+    # a dataset CSV: three images of one to three shapes each
+    scenes = {f"shape_{k}.png": Scene(shapes=[Shape.of(0, slots={"a": 0.5 + 0.25 * j},
+                                                        position=(float(k), float(j), 0.0))
+                                               for j in range(k + 1)], name=f"shape_{k}.png")
+              for k in range(3)}
+    path = tmp_path / "dataset.csv"
+    csvio.write_scenes(path, scenes)
+    original = path.read_text()
+    state = EditorState(state_dir=tmp_path / "state")
+    assert state.open(path, "shape_1.png")
+    assert state.images == list(scenes) and state.image == "shape_1.png"
+    assert len(state.scene.shapes) == 2 and state.scene.shapes[1].position == (1.0, 1.0, 0.0)
+    assert "2 of 3" in state.status
+    assert state.open_image(2) and len(state.scene.shapes) == 3 and state.image == "shape_2.png"
+    assert state.open_image(1)
+    state.edit_shape(1, position=(9.0, 8.0, 7.0))
+    assert state.save()
+    back = csvio.read_scenes(path)
+    assert list(back) == list(scenes)                      # the other images, in order
+    assert back["shape_0.png"].shapes == scenes["shape_0.png"].shapes
+    assert back["shape_2.png"].shapes == scenes["shape_2.png"].shapes
+    assert back["shape_1.png"].shapes[1].position == (9.0, 8.0, 7.0)
+    assert path.read_text().count("\n") == original.count("\n")
+    # save as elsewhere writes just the edited image; the dataset file is left as it was
+    saved = path.read_text()
+    assert state.save(tmp_path / "one.csv")
+    assert list(csvio.read_scenes(tmp_path / "one.csv")) == ["shape_1.png"]
+    assert path.read_text() == saved and state.images == []
+    # an out-of-range image is a clear error that keeps the scene
+    assert not state.open(path, 7)
+    assert "index 7 is out of range" in state.error

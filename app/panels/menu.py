@@ -46,6 +46,28 @@ def open_dialog(state, app) -> None:
     app.dialogs.ask("open", "Open scene", "scene", chosen, str(state.path.parent if state.path else os.getcwd()))
 
 
+IMAGES_LISTED = 400      # a dataset CSV can hold 100,000 images; the menu shows a window of them
+
+
+def images_menu(state, app) -> None:
+    """File > Image k of n: switch between the images of a multi-image CSV (a dataset's)."""
+    names = state.images
+    if len(names) < 2:
+        return
+    k = names.index(state.image) if state.image in names else 0
+    if imgui.begin_menu(f"Image {k + 1} of {len(names)}"):
+        for step, label in ((-1, "Previous image"), (1, "Next image")):
+            j = k + step
+            if imgui.menu_item(label, "", False, 0 <= j < len(names))[0]:
+                guarded(state, lambda j=j: app.open_image(j), app)
+        imgui.separator()
+        lo = max(0, min(k - IMAGES_LISTED // 2, len(names) - IMAGES_LISTED))
+        for j in range(lo, min(len(names), lo + IMAGES_LISTED)):
+            if imgui.menu_item(names[j], "", j == k)[0] and j != k:
+                guarded(state, lambda j=j: app.open_image(j), app)
+        imgui.end_menu()
+
+
 def primitive_groups():
     """Every primitive of the table grouped by kind, then ordered by index."""
     groups = []
@@ -87,6 +109,7 @@ def draw(state, app) -> float:
                     if imgui.menu_item(str(p), "", False)[0]:
                         guarded(state, lambda p=p: app.open_file(p), app)
                 imgui.end_menu()
+            images_menu(state, app)
             if imgui.menu_item("Save", "Ctrl+S", False)[0]:
                 save(state, app)
             if imgui.menu_item("Save as...", "Ctrl+Shift+S", False)[0]:
