@@ -4,9 +4,9 @@ Random CSG scenes almost never share a structure (17 types x 3 operations per sl
 program per ``Scene.structure_key`` would compile for nearly every image. Instead this module
 generates, from the same GLSL library as ``codegen``, one *slot* program per (slot count, shape
 types, operations): the scene map loops over the shapes in the uniform block and dispatches on
-each slot's type and operation, with ``codegen``'s bounding-sphere culling. Every image of a
-dataset then shares one program and differs only in uniform data; images are drawn as tiles of
-one large framebuffer (one viewport each, ``raymarch.glsl`` unchanged) and read back at once.
+each slot's type and operation. Every image of a dataset then shares one program and differs
+only in uniform data; images are drawn as tiles of one large framebuffer (one viewport each,
+``raymarch.glsl`` unchanged) and read back at once.
 
 A tile's pixels do not depend on its neighbours, but on llvmpipe they can depend on where the
 tile sits (interpolated ray directions round differently: a level on ~1% of pixels), so
@@ -26,7 +26,7 @@ from ..scene import OP_FUNCTIONS, Op, Scene
 FLOATS_PER_SLOT = codegen.FLOATS_PER_SHAPE + 4   # + vec4 kind (type case, operation)
 ATLAS_PIXELS = 2048 * 2048                        # framebuffer size limit per batch
 MAX_TILES = 256
-FAR_MARGIN = "0.25"                               # world units; far above any hit epsilon
+SIGNED_OPS = (int(Op.UNION), int(Op.INTERSECT), int(Op.SUBTRACT))   # one opUnion in slotOp
 
 
 def slot_map_source(types: tuple[int, ...], ops: tuple[int, ...], slots: int,
@@ -44,36 +44,32 @@ def slot_map_source(types: tuple[int, ...], ops: tuple[int, ...], slots: int,
         args = ", ".join(["q"] + [f"u_shapes[i].dims[{s.index // 4}].{'xyzw'[s.index % 4]}"
                                   for s in p.slots])
         lines.append(f"    if (t == {case}) return {p.fn}({args});   // {p.name}")
-    lines += [f"    return {codegen.EMPTY:.1f};", "}", "",
-              "vec2 slotOp(int op, float acc, float d, float k) {"]
+    lines += [f"    return {codegen.EMPTY:.1f};", "}", ""]
+    # Intersect and subtract are unions of negated arguments, exactly in floating point
+    # (negation commutes with every rounding in opUnion), so one opUnion call serves the three
+    # operations of ops.glsl: on llvmpipe three calls would cost three, whatever the branch.
+    lines += ["vec2 slotOp(int op, float acc, float d, float k) {",
+              "    float sa = op == 0 ? 1.0 : -1.0;        // union +, intersect and subtract -",
+              "    float sd = op == 2 ? 1.0 : sa;",
+              "    vec2 r = opUnion(sa * acc, sd * d, k);",
+              "    r.x *= sa;"]
     for op in ops:
-        lines.append(f"    if (op == {op}) return {OP_FUNCTIONS[Op(op)]}(acc, d, k);")
-    lines += ["    return vec2(acc, 0.0);", "}", ""]
-    # The culling follows codegen._shape_code (a shape whose bounding sphere lies beyond what it
-    # could change is skipped; an intersect far outside uses the sphere's distance as its lower
-    # bound) and adds one rule: a hard union farther than FAR_MARGIN outside its sphere also
-    # stands in for that lower bound. The march stays conservative, and at every point where a
-    # hit, a normal or a colour is decided (mapD < hit epsilon << FAR_MARGIN) the exact distance
-    # is used, so only the step count of rays far from a shape changes: the sky gets cheap.
+        if op not in SIGNED_OPS:
+            lines.append(f"    if (op == {op}) r = {OP_FUNCTIONS[Op(op)]}(acc, d, k);")
+    lines += ["    return r;", "}", ""]
+    # No bounding-sphere culling here, unlike codegen: llvmpipe runs both sides of every branch
+    # (an if only masks lanes), so a skipped distance costs what an evaluated one does, and the
+    # sphere's distance, a looser lower bound, only shortened the steps of rays passing nearby.
     body = """
-        int op = int(u_shapes[@].kind.y + 0.5);
-        float k = u_shapes[@].col.w;
-        float bd = length(p - u_shapes[@].bound.xyz) - u_shapes[@].bound.w;
-        if (!((op == 0 && bd >= acc + k) || (op == 2 && bd >= k - acc))) {
-            float d = bd;   // an if, not ?:, so the distance function is really skipped
-            if (!((op == 1 && bd > CULL) || (op == 0 && k <= 0.0 && bd > FAR)))
-                d = slotDistance(@, p);
-            vec2 r = slotOp(op, acc, d, k);
-            acc = r.x;COLOUR
-        }""".replace("CULL", str(codegen.CULL_MARGIN)).replace("FAR", FAR_MARGIN)
-    colour = ("\n            col = mix(col, u_shapes[@].col.rgb, r.y);"
-              "\n            if (r.y > 0.5) id = float(@);")
+        vec2 r = slotOp(int(u_shapes[@].kind.y + 0.5), acc, slotDistance(@, p), u_shapes[@].col.w);
+        acc = r.x;COLOUR"""
+    colour = ("\n        col = mix(col, u_shapes[@].col.rgb, r.y);"
+              "\n        if (r.y > 0.5) id = float(@);")
 
     def fold(with_colour: bool) -> str:
         b = body.replace("COLOUR", colour if with_colour else "")
         if not unroll:
             return f"    for (int i = 0; i < u_count; i++) {{{b.replace('@', 'i')}\n    }}"
-        # constant indices let the driver load each slot's data once per pixel block
         return "\n".join(f"    if ({j} < u_count) {{{b.replace('@', str(j))}\n    }}"
                          for j in range(slots))
 
@@ -87,7 +83,8 @@ def slot_map_source(types: tuple[int, ...], ops: tuple[int, ...], slots: int,
 
 def slot_fragment_source(types, ops, slots) -> str:
     from .. import primitives as prims
-    names = {prims.get(t).fn for t in types} | {OP_FUNCTIONS[Op(o)] for o in ops}
+    names = ({prims.get(t).fn for t in types} | {"opUnion"}
+             | {OP_FUNCTIONS[Op(o)] for o in ops if o not in SIGNED_OPS})
     return (codegen.GLSL_VERSION + "precision highp float;\n\n" + codegen.select(names) + "\n"
             + slot_map_source(tuple(types), tuple(ops), slots) + "\n"
             + codegen.shader_text("raymarch.glsl"))
