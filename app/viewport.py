@@ -182,6 +182,10 @@ class Viewport:
         # a frame of a new structure includes the shader compile: do not learn from it
         if self.pixel_cost is not None and seconds > 2 * self.predict(pixels) + 0.05:
             return
+        compiles = getattr(self.renderer, "compiles", 0)
+        if compiles != getattr(self, "_compiles_seen", 0):      # nor from one that compiled
+            self._compiles_seen = compiles
+            return
         if pixels < self.SMALL:
             fixed = max(seconds - (self.pixel_cost or 0.0) * pixels, 0.0)
             self.fixed_cost = 0.5 * (self.fixed_cost + fixed)

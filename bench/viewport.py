@@ -2,14 +2,16 @@
 
     .venv/bin/python bench/viewport.py [--frames 6] [--still 2] [--size 1280x720]
 
-Uses the editor's own ``Viewport`` (the generated raymarcher drawn into the editor's
-framebuffer, ``ctx.finish()`` per frame) on the EGL context. "drag camera" orbits a little
-every frame and "drag shape" moves shape 0 every frame, both with the adaptive resolution the
-editor uses while interacting; "still" is a whole full-resolution frame; "still, N bands" is
-the longest UI frame while the editor draws that full-resolution frame band by band. "64, no
-culling" draws the same 64-shape scene with codegen's per-shape bounding-sphere culling
-switched off, to show what the culling buys. Goals (issue 3): >= 30 fps dragging 4 shapes, a
-still frame <= 0.5 s, 64 spread-out shapes <= 3x the cost of 4.
+Uses the editor's own ``Viewport`` (the renderer drawn into the editor's framebuffer,
+``ctx.finish()`` per frame) on the EGL context. "drag camera" orbits a little every frame and
+"drag shape" moves shape 0 every frame, both with the adaptive resolution the editor uses
+while interacting; "still" is a whole full-resolution frame; "still, N bands" is the longest UI
+frame while the editor draws that full-resolution frame band by band. The default renderer
+draws these hard-union scenes deferred, one draw per shape (shaders/deferred.glsl); the
+"single pass" rows draw the same scenes with the one generated shader (no culling, as before),
+so the two are compared side by side in one run. Frame times are wall (best of the frames)
+and CPU (process time of that frame: llvmpipe's threads together). Goals (issue 3): >= 30 fps
+dragging 4 shapes, a still frame <= 0.5 s, 64 spread-out shapes <= 3x the cost of 4.
 """
 from __future__ import annotations
 
@@ -25,7 +27,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from app import camera as cm  # noqa: E402
 from app.viewport import Viewport  # noqa: E402
-from sdfcore import codegen  # noqa: E402
 from sdfcore import primitives as prims  # noqa: E402
 from sdfcore.render import Renderer, gl_context  # noqa: E402
 from sdfcore.scene import Camera, Scene, Shape  # noqa: E402
@@ -59,14 +60,6 @@ def _small(index: int, position, k: int) -> Shape:
     return Shape.of(index, slots=slots, position=position, hsv=((k * 0.13) % 1.0, 0.6, 0.9))
 
 
-class NoCullRenderer(Renderer):
-    def program_for(self, scene, source_fn=codegen.fragment_source, tag="view"):
-        if source_fn is codegen.fragment_source:
-            return super().program_for(scene, lambda s: codegen.fragment_source(s, cull=False),
-                                       tag="nocull-" + tag)
-        return super().program_for(scene, source_fn, tag)
-
-
 def measure(vp: Viewport, scene: Scene, w: int, h: int, mode: str, frames: int) -> dict:
     """Best-of-`frames` frame time (the machine is shared: the minimum is the least disturbed)."""
     cam = scene.camera
@@ -85,11 +78,12 @@ def measure(vp: Viewport, scene: Scene, w: int, h: int, mode: str, frames: int) 
             scene.shapes[0] = s.copy(position=(x + 0.02, y, z))
             revision += 1
             interacting = True
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         vp.update(scene, cam, revision, w, h, interacting=interacting, adaptive=True)
-        times.append(time.perf_counter() - t0)
+        times.append((time.perf_counter() - t0, time.process_time() - c0))
         scales.append(vp.stats.scale)
-    return {"best": min(times), "scale": statistics.median(scales)}
+    best, cpu = min(times)
+    return {"best": best, "cpu": cpu, "scale": statistics.median(scales)}
 
 
 def measure_progressive(vp: Viewport, scene: Scene, w: int, h: int) -> dict:
@@ -99,13 +93,15 @@ def measure_progressive(vp: Viewport, scene: Scene, w: int, h: int) -> dict:
     vp.update(scene, cam, 5000, w, h)          # the quick low-resolution image of the change
     times = []
     while vp.refining and len(times) < 64:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         vp.update(scene, cam, 5000, w, h)
-        times.append(time.perf_counter() - t0)
+        times.append((time.perf_counter() - t0, time.process_time() - c0))
     vp.progressive = False
     if not times:          # the first update already drew the whole frame: nothing to refine
-        return {"best": 0.0, "scale": 1.0, "bands": 0, "total": 0.0}
-    return {"best": max(times), "scale": 1.0, "bands": len(times), "total": sum(times)}
+        return {"best": 0.0, "cpu": 0.0, "scale": 1.0, "bands": 0, "total": 0.0}
+    best, cpu = max(times)
+    return {"best": best, "cpu": cpu, "scale": 1.0, "bands": len(times),
+            "total": sum(t for t, _ in times)}
 
 
 def warm_up(vp: Viewport, scene: Scene, w: int, h: int) -> float:
@@ -127,16 +123,18 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     w, h = (int(v) for v in args.size.split("x"))
     ctx = gl_context()
+    load_before = os.getloadavg()
     rows, compiles = [], {}
     four, sixty_four = spread_scene(0), spread_scene(4)
     flat = spread_scene(0)
     flat.settings.shadows = flat.settings.ambient_occlusion = False
-    plain = Renderer(ctx)
-    nocull = NoCullRenderer(ctx)
-    plan = (("4 shapes", four, plain, ("drag camera", "drag shape", "still", "progressive")),
-            ("4, no shadow/AO", flat, plain, ("still",)),
-            ("64 shapes", sixty_four, plain, ("drag camera", "drag shape", "still")),
-            ("64, no culling", sixty_four, nocull, ("still",)))
+    deferred = Renderer(ctx)
+    single = Renderer(ctx, cull=False, deferred=False)
+    plan = (("4 shapes", four, deferred, ("drag camera", "drag shape", "still", "progressive")),
+            ("4, no shadow/AO", flat, deferred, ("still",)),
+            ("64 shapes", sixty_four, deferred, ("drag camera", "drag shape", "still")),
+            ("4, single pass", four, single, ("drag shape", "still")),
+            ("64, single pass", sixty_four, single, ("drag shape", "still")))
     for label, scene, renderer, modes in plan:
         vp = Viewport(ctx, renderer)
         compiles[label] = warm_up(vp, scene, w, h)
@@ -147,31 +145,41 @@ def main(argv=None) -> int:
                 mode = f"still, {r['bands']} bands"
             else:
                 r = measure(vp, scene, w, h, mode, frames)
-            rows.append((label, mode, r["best"], r["scale"]))
+            rows.append((label, mode, r["best"], r["cpu"], r["scale"]))
             print(f"  {label}, {mode}: {r['best'] * 1000:.0f} ms", file=sys.stderr, flush=True)
         vp.release()
 
     info = ctx.info
+    load_after = os.getloadavg()
     print(f"machine: {platform.node()} {platform.machine()}, {os.cpu_count()} CPU cores, "
-          f"load {os.getloadavg()[0]:.1f}; GL: {info.get('GL_RENDERER')}")
+          f"load average {load_before[0]:.1f} before, {load_after[0]:.1f} after; "
+          f"GL: {info.get('GL_RENDERER')}")
     print(f"viewport {w}x{h}; best of {args.frames} frames dragging, {args.still} still; "
-          f"adaptive target {Viewport(ctx, plain).target_seconds * 1000:.0f} ms per frame while dragging")
+          f"adaptive target {Viewport(ctx, deferred).target_seconds * 1000:.0f} ms per frame while dragging")
     print("shader compile (s): " + ", ".join(f"{k} {v:.2f}" for k, v in compiles.items()) + "\n")
-    print(f"{'scene':16s} {'mode':15s} {'frame ms':>9s} {'fps':>6s} {'res scale':>9s}  pixels")
-    for label, mode, t, scale in rows:
+    print(f"{'scene':16s} {'mode':15s} {'wall ms':>9s} {'CPU ms':>8s} {'fps':>6s} {'res scale':>9s}  pixels")
+    for label, mode, t, cpu, scale in rows:
         if t <= 0:          # a band count of 0: the frame needed no refinement
             continue
-        print(f"{label:16s} {mode:15s} {t * 1000:9.1f} {1 / t:6.1f} {scale:9.0%}  "
+        print(f"{label:16s} {mode:15s} {t * 1000:9.1f} {cpu * 1000:8.1f} {1 / t:6.1f} {scale:9.0%}  "
               f"{round(w * scale)}x{round(h * scale)}")
-    print("(still, N bands: the editor's UI frame while it refines = the slowest band)")
-    still = {label: t for label, mode, t, _ in rows if mode == "still"}
-    drag4 = next(t for label, mode, t, _ in rows if label == "4 shapes" and mode == "drag shape")
+    print("(still, N bands: the editor's UI frame while it refines = the slowest band;")
+    print(" CPU ms: process time of the frame with the best wall time, llvmpipe's threads together)")
+    still = {label: (t, cpu) for label, mode, t, cpu, _ in rows if mode == "still"}
+    drag4 = next(t for label, mode, t, _, _ in rows if label == "4 shapes" and mode == "drag shape")
+
+    def ratio(a, b, i):
+        return still[a][i] / still[b][i]
     print()
     print(f"dragging a 4-shape scene: {1 / drag4:.0f} fps (goal >= 30)")
-    print(f"still full-resolution frame, 4 shapes: {still['4 shapes']:.3f} s, 64 shapes: "
-          f"{still['64 shapes']:.3f} s (goal <= 0.5 s)")
-    print(f"64 / 4 shapes, still: {still['64 shapes'] / still['4 shapes']:.2f}x (goal <= 3x); "
-          f"without culling {still['64, no culling'] / still['4 shapes']:.2f}x")
+    print(f"still full-resolution frame, 4 shapes: {still['4 shapes'][0]:.3f} s, 64 shapes: "
+          f"{still['64 shapes'][0]:.3f} s (goal <= 0.5 s)")
+    print(f"64 / 4 shapes, still: {ratio('64 shapes', '4 shapes', 0):.2f}x wall, "
+          f"{ratio('64 shapes', '4 shapes', 1):.2f}x CPU (goal <= 3x); single pass "
+          f"{ratio('64, single pass', '4, single pass', 0):.2f}x wall, "
+          f"{ratio('64, single pass', '4, single pass', 1):.2f}x CPU")
+    print(f"deferred / single pass, still: 4 shapes {ratio('4 shapes', '4, single pass', 1):.2f}x CPU, "
+          f"64 shapes {ratio('64 shapes', '64, single pass', 1):.2f}x CPU")
     return 0
 
 

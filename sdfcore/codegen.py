@@ -286,6 +286,112 @@ def step_scale(scene: Scene) -> float:
     return 0.85 if inexact else 1.0
 
 
+# --- deferred: one draw per shape (render.Renderer._draw_deferred) -----------------------------
+
+IMPOSTOR_VERTEX = GLSL_VERSION + """
+uniform vec4 u_rect;   // normalised device coordinates (x0, y0, x1, y1)
+void main() {
+    // a triangle strip over the rectangle: corner bits of the vertex index
+    vec2 c = vec2(gl_VertexID & 1, gl_VertexID >> 1);
+    gl_Position = vec4(mix(u_rect.xy, u_rect.zw, c), 0.0, 1.0);
+}
+"""
+DEFERRED_PASSES = ("primary", "shadow", "ao")
+DEFERRED_MAX_SHAPES = 448       # 448 x 144 bytes fits the 64 KiB uniform block every driver has
+AO_REACH = 0.67                 # deferred.glsl: the last occlusion tap lies 0.62 along the normal
+
+
+def deferred_eligible(scene: Scene) -> bool:
+    """A scene the deferred path draws exactly: bounded shapes folded by hard unions only.
+
+    The first hit of a hard union is the nearest first hit of its shapes, and its distance the
+    minimum of theirs, so each shape can be drawn on its own. Blends are uniforms (k = 0 is
+    checked per frame), so a smooth blend switches to the single-pass shader without a compile
+    of this path.
+    """
+    shapes = scene.visible_shapes()
+    return (0 < len(shapes) <= DEFERRED_MAX_SHAPES
+            and all(s.op == Op.UNION and s.blend == 0 and math.isfinite(s.bounding_sphere()[1])
+                    for s in shapes))
+
+
+def deferred_capacity(n: int) -> int:
+    """The uniform array size of the deferred programs: a few sizes, so programs are shared."""
+    return min(DEFERRED_MAX_SHAPES, 64 * max(1, -(-n // 64)))
+
+
+def deferred_source(pass_name: str, index: int | None = None, capacity: int = 64) -> str:
+    """Fragment source of one deferred pass: for shape type `index`, or the resolve pass."""
+    head = GLSL_VERSION + "precision highp float;\n"
+    if pass_name == "resolve":
+        return head + "#define PASS_RESOLVE\n" + shader_text("deferred.glsl")
+    if pass_name not in DEFERRED_PASSES:
+        raise ValueError(f"unknown deferred pass {pass_name!r}; one of {DEFERRED_PASSES} or resolve")
+    p = prims.get(index)
+    args = ", ".join(["q"] + [_slot("u_index", sl.index) for sl in p.slots])
+    return (head + f"#define PASS_{pass_name.upper()}\n" + select({p.fn}) + "\n"
+            "struct ShapeData { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; };\n"
+            f"layout(std140) uniform Shapes {{ ShapeData u_shapes[{capacity}]; }};\n"
+            "uniform int u_index;\n"
+            f"float mapD(vec3 p) {{\n    vec3 q = (u_shapes[u_index].inv * vec4(p, 1.0)).xyz;\n"
+            f"    return {p.fn}({args});\n}}\n\n" + shader_text("deferred.glsl"))
+
+
+def _sphere_rects(camera, centres: np.ndarray, radii: np.ndarray, width: int, height: int):
+    """Screen rectangles (NDC x0, y0, x1, y1) holding each sphere's projection, a little padded.
+
+    The projection's extent along screen x is bounded by the two planes through the eye that
+    contain the screen's y axis and touch the sphere (likewise for y); a sphere reaching behind
+    the eye gets the whole screen.
+    """
+    f, r, u = camera.basis()
+    rel = centres - np.asarray(camera.position, float)
+    x, y, z = rel @ r, rel @ u, rel @ f
+    th = math.tan(math.radians(camera.fov_y) / 2)
+    full = z <= radii + 1e-3
+    zs = np.where(full, 1.0, z)
+    out = np.empty((len(radii), 4))
+    for axis, a, scale, px in ((0, x, th * width / height, width), (1, y, th, height)):
+        dist = np.sqrt(a * a + zs * zs)
+        alpha = np.arcsin(np.clip(radii / dist, 0.0, 1.0))
+        phi = np.arctan2(a, zs)
+        with np.errstate(over="ignore", invalid="ignore"):
+            lo = np.tan(np.clip(phi - alpha, -1.5, 1.5)) / scale - 4.0 / px
+            hi = np.tan(np.clip(phi + alpha, -1.5, 1.5)) / scale + 4.0 / px
+        out[:, axis] = np.where(full, -1.0, np.clip(lo, -1.0, 1.0))
+        out[:, axis + 2] = np.where(full, 1.0, np.clip(hi, -1.0, 1.0))
+    return out
+
+
+def impostor_rects(scene: Scene, width: int, height: int) -> dict[str, np.ndarray]:
+    """Per visible shape and deferred pass, the screen rectangle (NDC) its fragments can be in.
+
+    primary: the shape's padded bounding sphere (deferred.glsl's shapeSphere). shadow: the
+    points whose ray toward the light meets that sphere, i.e. the sphere swept away from the
+    light to where the ray leaves the scene's bound. ao: the points within AO_REACH of it.
+    A rectangle with x0 >= x1 or y0 >= y1 is off screen and is not drawn.
+    """
+    shapes = scene.visible_shapes()
+    spheres = [s.bounding_sphere() for s in shapes]
+    centres = np.array([c for c, _ in spheres], float).reshape(-1, 3)
+    radii = np.array([rad for _, rad in spheres], float)
+    eps = scene.settings.hit_epsilon
+    reach = np.linalg.norm(centres - np.asarray(scene.camera.position, float), axis=1) + radii
+    radii = radii + 0.05 + 2.0 * eps * np.maximum(1.0, reach)
+    primary = _sphere_rects(scene.camera, centres, radii, width, height)
+    ao = _sphere_rects(scene.camera, centres, radii + AO_REACH, width, height)
+    toward = -np.asarray(scene.light.direction, float)
+    toward /= np.linalg.norm(toward)
+    bx, by, bz, br = scene_bound(scene)
+    oc = centres - np.array([bx, by, bz])
+    b = oc @ -toward
+    length = -b + np.sqrt(np.maximum(b * b - (oc * oc).sum(1) + br * br, 0.0)) + radii
+    far = _sphere_rects(scene.camera, centres - np.outer(length, toward), radii, width, height)
+    shadow = np.concatenate([np.minimum(primary[:, :2], far[:, :2]),
+                             np.maximum(primary[:, 2:], far[:, 2:])], axis=1)
+    return {"primary": primary, "shadow": shadow, "ao": ao}
+
+
 # --- the interpreter: one shader for every scene (the baseline bench/render.py measures) ------
 
 def interpreter_source(max_shapes: int) -> str:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import codegen
-from .scene import Scene
+from .scene import EMPTY, Scene
 
 _CONTEXT = None
 
@@ -63,10 +63,39 @@ def culling_pays(ctx) -> bool:
     return "llvmpipe" not in ctx.info.get("GL_RENDERER", "").lower()
 
 
+def deferred_default() -> bool:
+    """Draw eligible scenes shape by shape (codegen.deferred_eligible); SDFNET_DEFERRED=0 not."""
+    return os.environ.get("SDFNET_DEFERRED", "1") not in ("0", "false", "no")
+
+
+@dataclass
+class GBuffer:
+    """The deferred path's targets, allocated at the largest size drawn so far."""
+    size: tuple[int, int]
+    normal: object
+    data: object
+    albedo: object
+    depth: object
+    shadow: object
+    ao0: object
+    ao1: object
+    geometry: object        # framebuffers: normal + data + albedo + depth
+    shadows: object         # shadow
+    occlusion: object       # ao0 + ao1
+
+    def release(self) -> None:
+        for obj in (self.geometry, self.shadows, self.occlusion, self.normal, self.data,
+                    self.albedo, self.depth, self.shadow, self.ao0, self.ao1):
+            obj.release()
+
+
 class Renderer:
-    def __init__(self, ctx=None, cull: bool | None = None):
+    def __init__(self, ctx=None, cull: bool | None = None, deferred: bool | None = None):
         self.ctx = ctx or gl_context()
         self.cull = culling_pays(self.ctx) if cull is None else cull
+        self.deferred = deferred_default() if deferred is None else deferred
+        self._gbuffer: GBuffer | None = None
+        self._failed: dict[str, str] = {}       # deferred programs that did not compile
         self._programs: dict[str, object] = {}
         self._good_key: str | None = None
         self._good_scene: Scene | None = None
@@ -134,7 +163,15 @@ class Renderer:
         return ubo
 
     # --- rendering -------------------------------------------------------------------------
-    def set_uniforms(self, prog, scene: Scene, width: int, height: int) -> None:
+    def set_uniforms(self, prog, scene: Scene, width: int, height: int, values=None) -> None:
+        """The camera, light and settings uniforms (`values`: uniform_values, computed once)."""
+        for name, value in (values or self.uniform_values(scene, width, height)).items():
+            member = prog.get(name, None)   # the compiler drops uniforms a program does not use
+            if member is not None:          # (get, not `in`: moderngl's `in` walks every name)
+                member.value = value
+
+    @staticmethod
+    def uniform_values(scene: Scene, width: int, height: int) -> dict:
         cam, light, st = scene.camera, scene.light, scene.settings
         f, r, u = cam.basis()
         values = {
@@ -149,13 +186,24 @@ class Renderer:
             "u_sky_bottom": tuple(st.sky_bottom), "u_sky_top": tuple(st.sky_top),
             "u_bound": codegen.scene_bound(scene),
         }
-        for name, value in values.items():
-            if name in prog:            # the compiler drops uniforms a program does not use
-                prog[name].value = value
+        return values
 
     def draw(self, scene: Scene, fbo, width: int, height: int) -> Scene:
-        """Draw into any framebuffer (the editor passes its own); returns the scene drawn."""
-        prog, scene = self.program_for(scene)     # after a failed compile: the last good scene
+        """Draw into any framebuffer (the editor passes its own); returns the scene drawn.
+
+        Scenes of hard unions take the deferred path (one draw per shape, see
+        shaders/deferred.glsl); everything else, and a deferred program that fails to compile,
+        the single-pass shader. Both write the same two outputs (colour; distance, id, hit,
+        depth) and honour the framebuffer's scissor (the editor's bands)."""
+        failed = None
+        if self.deferred and codegen.deferred_eligible(scene):
+            try:
+                self._draw_deferred(scene, fbo, width, height)
+                return scene
+            except ShaderError as e:
+                failed = str(e)
+        prog, scene = self.program_for(scene)
+        self.error = failed or self.error     # after a failed compile: the last good scene
         self.set_uniforms(prog, scene, width, height)
         ubo = self._upload_shapes(self.ctx, prog, scene)
         fbo.use()
@@ -164,6 +212,116 @@ class Renderer:
         if ubo is not None:
             ubo.release()
         return scene
+
+    # --- the deferred path ---------------------------------------------------------------------
+    def deferred_program(self, pass_name: str, index: int | None = None, capacity: int = 64):
+        """(program, vertex array) of one deferred pass, compiled once per (pass, type, size)."""
+        key = f"deferred:{pass_name}:{index}:{capacity}"
+        if key in self._failed:             # do not retry a broken program every frame
+            raise ShaderError(self._failed[key])
+        if key not in self._programs:
+            vertex = codegen.VERTEX_SOURCE if pass_name == "resolve" else codegen.IMPOSTOR_VERTEX
+            try:
+                prog = self.ctx.program(vertex_shader=vertex, fragment_shader=codegen.deferred_source(
+                    pass_name, index, capacity))
+            except Exception as e:  # noqa: BLE001 - moderngl raises a plain Error with the log
+                self._failed[key] = str(e)
+                raise ShaderError(str(e)) from e
+            self.compiles += 1
+            self._programs[key] = prog
+        prog = self._programs[key]
+        return prog, self.vao_for(prog)
+
+    def _targets(self, width: int, height: int) -> GBuffer:
+        g = self._gbuffer
+        if g is not None and g.size[0] >= width and g.size[1] >= height:
+            return g
+        if g is not None:
+            width, height = max(width, g.size[0]), max(height, g.size[1])
+            g.release()
+        ctx, size = self.ctx, (width, height)
+        normal, data, albedo = (ctx.texture(size, 4, dtype="f4") for _ in range(3))
+        depth = ctx.depth_renderbuffer(size)
+        shadow, ao1 = ctx.texture(size, 1, dtype="f4"), ctx.texture(size, 1, dtype="f4")
+        ao0 = ctx.texture(size, 4, dtype="f4")
+        self._gbuffer = GBuffer(size, normal, data, albedo, depth, shadow, ao0, ao1,
+                                ctx.framebuffer([normal, data, albedo], depth),
+                                ctx.framebuffer([shadow]), ctx.framebuffer([ao0, ao1]))
+        return self._gbuffer
+
+    def _draw_deferred(self, scene: Scene, fbo, width: int, height: int) -> None:
+        import moderngl
+        ctx = self.ctx
+        shapes = scene.visible_shapes()
+        capacity = codegen.deferred_capacity(len(shapes))
+        programs = {(p, s.index): self.deferred_program(p, s.index, capacity)
+                    for p in codegen.DEFERRED_PASSES for s in shapes}
+        resolve = self.deferred_program("resolve")
+        g = self._targets(width, height)
+        packed = np.zeros((capacity, codegen.FLOATS_PER_SHAPE), np.float32)
+        packed[:len(shapes)] = codegen.pack_shapes(scene)[:len(shapes)]
+        ubo = ctx.buffer(packed.tobytes())
+        ubo.bind_to_uniform_block(0)
+        rects = codegen.impostor_rects(scene, width, height)
+        st = scene.settings
+        x, y, w, h = fbo.scissor
+        band = (x, y, min(w, width - x), min(h, height - y))
+        samplers = {"u_gnormal": g.normal, "u_gdata": g.data, "u_galbedo": g.albedo,
+                    "u_shadow": g.shadow, "u_ao0": g.ao0, "u_ao1": g.ao1}
+        values = self.uniform_values(scene, width, height)
+        for prog, _ in list(programs.values()) + [resolve]:
+            self.set_uniforms(prog, scene, width, height, values)
+            if prog.get("Shapes", None) is not None:
+                prog["Shapes"].binding = 0
+            for unit, name in enumerate(samplers):
+                if prog.get(name, None) is not None:
+                    prog[name].value = unit
+
+        def draw_pass(pass_name: str, target) -> None:
+            target.viewport = (0, 0, width, height)
+            target.scissor = band
+            target.use()
+            if pass_name != "primary":      # the primary pass writes the G-buffer: no sampling
+                for unit, tex in enumerate(samplers.values()):
+                    tex.use(unit)
+            for i, s in enumerate(shapes):
+                x0, y0, x1, y1 = rects[pass_name][i]
+                if x0 >= x1 or y0 >= y1:
+                    continue
+                prog, vao = programs[(pass_name, s.index)]
+                prog["u_index"].value = i
+                prog["u_rect"].value = (x0, y0, x1, y1)
+                vao.render(moderngl.TRIANGLE_STRIP, vertices=4)
+
+        try:
+            ctx.disable(moderngl.BLEND)             # whatever the caller left on
+            g.geometry.scissor = band
+            g.geometry.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=band)
+            ctx.enable(moderngl.DEPTH_TEST)
+            ctx.depth_func = "<"
+            draw_pass("primary", g.geometry)
+            ctx.disable(moderngl.DEPTH_TEST)
+            extra = not st.original_look
+            ctx.blend_equation = moderngl.MIN
+            ctx.enable(moderngl.BLEND)
+            if extra and st.shadows:
+                g.shadows.scissor = band
+                g.shadows.clear(1.0, 1.0, 1.0, 1.0, viewport=band)
+                draw_pass("shadow", g.shadows)
+            if extra and st.ambient_occlusion:
+                g.occlusion.scissor = band
+                g.occlusion.clear(EMPTY, EMPTY, EMPTY, EMPTY, viewport=band)
+                draw_pass("ao", g.occlusion)
+        finally:
+            ctx.disable(moderngl.BLEND | moderngl.DEPTH_TEST)
+            ctx.blend_equation = moderngl.FUNC_ADD
+        prog, vao = resolve
+        fbo.use()
+        fbo.viewport = (0, 0, width, height)
+        for unit, tex in enumerate(samplers.values()):
+            tex.use(unit)
+        vao.render(vertices=3)
+        ubo.release()
 
     def render(self, scene: Scene, width: int = 512, height: int = 512) -> RenderResult:
         fbo, colour, data = self._fbo(width, height)

@@ -61,21 +61,27 @@ def test_shape_ids_and_screen_orientation(renderer):
 
 def test_parameter_edit_does_not_recompile(gl_ctx):
     r = Renderer(gl_ctx)
-    scene = Scene([Shape.of(2), Shape.of(13, position=(2, 0, 0))])
+    scene = Scene([Shape.of(2), Shape.of(13, position=(2, 0, 0), blend=0.7)])
+    r.render(scene, 64, 64)                       # a smooth blend: the single-pass shader
+    scene.shapes[1].blend = 0.0                   # hard unions only: the deferred programs
     r.render(scene, 64, 64)
+    compiled = r.compiles
     scene.shapes[0].dims = (3.0,) + scene.shapes[0].dims[1:]
     scene.shapes[1].position = (1, 1, 1)
     scene.shapes[1].hsv = (0.5, 1, 1)
-    scene.shapes[1].blend = 0.7           # hard to smooth is a uniform too
     r.render(scene, 64, 64)
-    assert r.compiles == 1
+    scene.shapes[1].blend = 0.7                   # hard to smooth and back is a uniform too
+    r.render(scene, 64, 64)
+    scene.shapes[1].blend = 0.0
+    r.render(scene, 64, 64)
+    assert r.compiles == compiled
     scene.shapes[1].op = Op.SUBTRACT
     r.render(scene, 64, 64)
-    assert r.compiles == 2
+    assert r.compiles == compiled + 1
 
 
 def test_failed_compile_keeps_the_last_good_program(gl_ctx, monkeypatch):
-    r = Renderer(gl_ctx)
+    r = Renderer(gl_ctx, deferred=False)      # the deferred path's fallback: test_culling.py
     good = Scene([Shape.of(2)])
     first = r.render(good, 64, 64)
     real = codegen.fragment_source
@@ -86,7 +92,7 @@ def test_failed_compile_keeps_the_last_good_program(gl_ctx, monkeypatch):
     res = r.render(broken, 64, 64)
     assert r.error is not None and "oops" in r.error
     assert np.array_equal(res.colour, first.colour)       # still the sphere
-    fresh = Renderer(gl_ctx)
+    fresh = Renderer(gl_ctx, deferred=False)
     with pytest.raises(ShaderError):
         fresh.render(broken, 64, 64)
 

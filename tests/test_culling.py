@@ -1,0 +1,202 @@
+"""The deferred path (one draw per shape, culled by the rasteriser) against the single-pass shader.
+
+What may differ, and why the tolerances: the deferred passes build each pixel's ray from
+gl_FragCoord instead of the interpolated full-screen coordinate (a rounding level on some
+pixels, as the dataset's tile positions show); each shape is marched from its own bounding
+sphere, so a hit lands at another point within the hit epsilon (depths within 3e-3, a normal
+a little different on thin or grazing features, a silhouette pixel in or out); and the soft
+shadow is marched shape by shape, so its penumbra is sampled at other points and is not cut
+short by the union march's 64-step budget. Identical masks and ids up to a few silhouette
+pixels, and fewer than 1% of the hit pixels more than 8 levels apart, hold all of that.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from sdfcore import codegen
+from sdfcore import primitives as prims
+from sdfcore.render import Renderer
+from sdfcore.scene import Camera, Light, Op, Scene, Shape
+
+
+def lattice(n_side=4, spacing=3.0) -> Scene:
+    """bench/viewport.py's spread-out scene: n_side^3 small shapes of the dataset's types."""
+    kinds = list(prims.DATASET_SHAPES)
+    shapes, extent, k = [], spacing * (n_side - 1) / 2, 0
+    for i in range(n_side):
+        for j in range(n_side):
+            for m in range(n_side):
+                p = prims.get(kinds[k % len(kinds)])
+                slots = {s.key: max(s.lo, min(s.hi, s.default * 0.45)) for s in p.slots}
+                pos = tuple(-extent + spacing * v for v in (i, j, m))
+                shapes.append(Shape.of(p.index, slots=slots, position=pos,
+                                       hsv=((k * 0.13) % 1.0, 0.6, 0.9)))
+                k += 1
+    return Scene(shapes, camera=Camera(position=(14.0, 11.0, -18.0)))
+
+
+def overlapping() -> Scene:
+    """Interpenetrating hard unions (the depth test decides), rotated, a bound-kind ellipsoid."""
+    rng = np.random.default_rng(5)
+    shapes = [Shape.of(int(rng.choice([0, 2, 3, 13, 23])), position=tuple(rng.uniform(-1.5, 1.5, 3)),
+                       rotation=tuple(rng.uniform(0, 90, 3)), rgb=tuple(rng.uniform(0.2, 1, 3)))
+              for _ in range(10)]
+    return Scene(shapes, camera=Camera(position=(4, 3, -6)))
+
+
+def compare(gl_ctx, scene, size=(240, 160)):
+    single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, *size)
+    deferred = Renderer(gl_ctx, deferred=True).render(scene, *size)
+    both = single.mask & deferred.mask
+    diff = np.abs(single.colour.astype(int) - deferred.colour.astype(int)).max(-1)
+    return single, deferred, both, diff
+
+
+@pytest.mark.parametrize("make, shading", [(lattice, "full"), (lattice, "plain"),
+                                           (overlapping, "full"), (overlapping, "original")])
+def test_deferred_draws_the_single_pass_picture(gl_ctx, make, shading):
+    scene = make()
+    scene.settings.shadows = scene.settings.ambient_occlusion = shading == "full"
+    scene.settings.original_look = shading == "original"
+    assert codegen.deferred_eligible(scene)
+    single, deferred, both, diff = compare(gl_ctx, scene)
+    assert single.mask.sum() > 1500
+    assert (single.mask != deferred.mask).sum() <= 4
+    # where two interpenetrating shapes meet, which is first is decided within the epsilon
+    assert (single.shape_id != deferred.shape_id)[both].sum() <= max(2, 0.001 * both.sum())
+    assert np.abs(single.depth - deferred.depth)[both].max() < 3e-3
+    assert (diff > 8).sum() < 0.01 * single.mask.sum()
+    assert (diff[~single.mask & ~deferred.mask] == 0).all()        # the sky is the sky
+
+
+def test_lighting_switches_reach_the_deferred_picture(gl_ctx):
+    scene = Scene([Shape.of(13, slots={"a": 1.0}, position=(0, 1.2, 0)),
+                   Shape.of(0, slots={"a": 3.0, "b": 0.2}, position=(0, -0.2, 0))])
+    r = Renderer(gl_ctx, deferred=True)
+    full = r.render(scene, 128, 128).colour.astype(int)
+    scene.settings.shadows = False
+    no_shadow = r.render(scene, 128, 128).colour.astype(int)
+    scene.settings.ambient_occlusion = False
+    plain = r.render(scene, 128, 128).colour.astype(int)
+    assert (np.abs(full - no_shadow).sum(-1) > 30).sum() > 50       # the cast shadow
+    assert (np.abs(no_shadow - plain).sum(-1) > 6).sum() > 20        # the contact occlusion
+
+
+@pytest.mark.parametrize("change", ["smooth", "subtract", "intersect", "plane"])
+def test_scenes_the_deferred_path_cannot_draw_exactly_take_the_single_pass(gl_ctx, change):
+    scene = overlapping()
+    if change == "smooth":
+        scene.shapes[3].blend = 0.4
+    elif change == "plane":
+        scene.shapes.append(Shape.of(8, position=(0, -2, 0)))
+    else:
+        scene.shapes[4].op = Op.SUBTRACT if change == "subtract" else Op.INTERSECT
+    assert not codegen.deferred_eligible(scene)
+    single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, 96, 64)
+    default = Renderer(gl_ctx, cull=False).render(scene, 96, 64)
+    assert np.array_equal(single.colour, default.colour)
+
+
+def test_eligibility_ignores_hidden_shapes_and_needs_a_shape():
+    scene = overlapping()
+    assert codegen.deferred_eligible(scene)
+    scene.shapes[2].blend = 0.5
+    assert not codegen.deferred_eligible(scene)
+    scene.shapes[2].visible = False
+    assert codegen.deferred_eligible(scene)
+    assert not codegen.deferred_eligible(Scene([]))
+
+
+def test_a_drag_uploads_uniforms_and_compiles_nothing(gl_ctx):
+    r = Renderer(gl_ctx, deferred=True)
+    scene = lattice(2, spacing=2.5)
+    before = r.render(scene, 160, 120)
+    compiled = r.compiles
+    ys, xs = np.nonzero(before.shape_id == 0)
+    scene.shapes[0] = scene.shapes[0].copy(position=(0.0, 3.5, 0.0))    # up and to the middle
+    scene.camera = Camera(position=(8.0, 5.0, -9.0))
+    after = r.render(scene, 160, 120)
+    assert r.compiles == compiled
+    ys2, xs2 = np.nonzero(after.shape_id == 0)
+    assert ys2.mean() < ys.mean() - 10                                   # it moved up the image
+    single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, 160, 120)
+    assert (single.mask != after.mask).sum() <= 4
+
+
+def test_bands_drawn_through_a_scissor_make_the_whole_picture(gl_ctx):
+    scene = lattice(2, spacing=2.5)
+    r = Renderer(gl_ctx, deferred=True)
+    w, h = 120, 90
+    whole = r.render(scene, w, h)
+    fbo, colour, data = r._fbo(w, h)
+    fbo.scissor = None
+    fbo.clear(0.0, 0.0, 0.0, 0.0)
+    for y0, y1 in ((0, 30), (30, 61), (61, 90)):
+        fbo.scissor = (0, y0, w, y1 - y0)
+        r.draw(scene, fbo, w, h)
+    fbo.scissor = None
+    banded = np.frombuffer(colour.read(), np.uint8).reshape(h, w, 4)[::-1, :, :3]
+    assert np.array_equal(banded, whole.colour)
+
+
+def test_a_deferred_compile_failure_falls_back_to_the_single_pass(gl_ctx, monkeypatch):
+    scene = overlapping()
+    real = codegen.deferred_source
+    monkeypatch.setattr(codegen, "deferred_source",
+                        lambda *a, **k: real(*a, **k).replace("void main() {", "void main() { oops;"))
+    r = Renderer(gl_ctx, deferred=True)
+    res = r.render(scene, 96, 64)
+    assert r.error is not None and "oops" in r.error
+    single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, 96, 64)
+    assert np.array_equal(res.colour, single.colour)
+
+
+def project(camera, points, width, height):
+    f, r, u = camera.basis()
+    rel = points - np.asarray(camera.position, float)
+    z = rel @ f
+    th = math.tan(math.radians(camera.fov_y) / 2)
+    return np.stack([(rel @ r) / (z * th * width / height), (rel @ u) / (z * th)], 1), z
+
+
+def inside(rect, ndc):
+    on_screen = (np.abs(ndc) <= 1).all(1)
+    x0, y0, x1, y1 = rect
+    held = (ndc[:, 0] >= x0) & (ndc[:, 0] <= x1) & (ndc[:, 1] >= y0) & (ndc[:, 1] <= y1)
+    return held | ~on_screen
+
+
+def test_rectangles_hold_every_point_a_pass_can_shade():
+    """Points on each bounding sphere (primary), swept away from the light through the scene's
+    bound (shadow) and within the occlusion reach (ao) project inside the pass's rectangle."""
+    rng = np.random.default_rng(0)
+    scene = lattice(3, spacing=2.0)
+    scene.camera = Camera(position=(3.0, 2.5, -5.5))            # close: some spheres near the eye
+    scene.light = Light(direction=(0.3, -0.8, 0.52))
+    w, h = 320, 200
+    rects = codegen.impostor_rects(scene, w, h)
+    dirs = rng.normal(size=(400, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    toward = -np.asarray(scene.light.direction) / np.linalg.norm(scene.light.direction)
+    bx, by, bz, br = codegen.scene_bound(scene)
+    for i, s in enumerate(scene.shapes):
+        c, rad = s.bounding_sphere()
+        for name, pts in (("primary", c + dirs * rad),
+                          ("ao", c + dirs * (rad + codegen.AO_REACH) * rng.uniform(0, 1, (400, 1))),
+                          ("shadow", c + dirs * rad * rng.uniform(0, 1, (400, 1))
+                           - np.outer(rng.uniform(0, 2 * br, 400), toward))):
+            if name == "shadow":   # only points inside the scene's bound can be hit points
+                pts = pts[np.linalg.norm(pts - (bx, by, bz), axis=1) <= br]
+            ndc, z = project(scene.camera, pts, w, h)
+            ok = inside(rects[name][i], ndc) | (z <= 0)
+            assert ok.all(), (name, i)
+
+
+def test_a_sphere_off_screen_gets_an_empty_rectangle():
+    scene = Scene([Shape.of(2, slots={"a": 0.5}, position=(0, 0, 0)),
+                   Shape.of(2, slots={"a": 0.5}, position=(40, 0, 0))],
+                  camera=Camera(position=(0, 0, -5)))
+    rects = codegen.impostor_rects(scene, 100, 100)["primary"]
+    assert rects[0, 0] < rects[0, 2] and rects[0, 1] < rects[0, 3]
+    assert rects[1, 0] >= rects[1, 2]                             # clipped away: not drawn
