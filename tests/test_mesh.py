@@ -8,7 +8,7 @@ import pytest
 from sdfcore.scene import Op, Scene, Shape
 from sdfcore.mesh import mesh_scene
 from sdfcore.mesh import quality
-from sdfcore.mesh.band import build_band
+from sdfcore.mesh.band import band_from_samples, build_band
 from sdfcore.mesh.extract import marching_cubes_band
 from sdfcore.mesh.field import SceneField
 from sdfcore.mesh.grid import make_grid
@@ -83,7 +83,7 @@ def test_vertices_are_welded_exactly(sphere_mesh):
 
 
 def test_band_gives_the_dense_grid_mesh_and_evaluates_less():
-    """Painting skipped samples by sign must reproduce dense marching cubes exactly."""
+    """The band must find every voxel a dense grid would mesh, with the same values there."""
     from skimage.measure import marching_cubes
     scene = csg_scene()
     field = SceneField(scene)
@@ -94,14 +94,24 @@ def test_band_gives_the_dense_grid_mesh_and_evaluates_less():
     axes = [grid.lo[i] + np.arange(n[i]) * grid.voxel for i in range(3)]
     pts = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
     dense = field.distance(pts).reshape(tuple(n))
-    dv, df, _, _ = marching_cubes(dense, 0.0, allow_degenerate=False)
-    assert len(f) == len(df)
-    assert band.samples < 0.7 * len(pts)        # at 48 cells; the saving grows with resolution
-    # same surface: every dense vertex lies on our mesh's vertex set (to float precision)
-    ours = (v - grid.lo) / grid.voxel
-    from scipy.spatial import cKDTree
-    dist, _ = cKDTree(ours).query(dv)
-    assert dist.max() < 1e-4
+    dense_band = band_from_samples(grid, dense)
+
+    def by_voxel(b):
+        order = np.lexsort(b.voxels.T[::-1])
+        return b.voxels[order], b.values[b.corners[order]]
+
+    for ours, theirs in zip(by_voxel(band), by_voxel(dense_band)):
+        np.testing.assert_array_equal(ours, theirs)
+    dv, df = marching_cubes_band(dense_band)
+    assert len(f) == len(df) and len(v) == len(dv)
+    np.testing.assert_array_equal(v[np.lexsort(v.T)], dv[np.lexsort(dv.T)])
+    assert band.samples < 0.5 * len(pts)        # at 48 cells; the saving grows with resolution
+    # and scikit-image's marching cubes on the dense volume gives the same surface
+    sv, sf, _, _ = marching_cubes(dense, 0.0, allow_degenerate=False)
+    ours, theirs = quality.topology(v, f), quality.topology(grid.lo + sv * grid.voxel, sf)
+    assert ours["area"] == pytest.approx(theirs["area"], rel=1e-3)
+    assert abs(ours["volume"]) == pytest.approx(abs(theirs["volume"]), rel=1e-3)
+    assert abs(len(f) - len(sf)) < 1e-3 * len(sf)
 
 
 def test_culling_is_exact_near_the_surface():
@@ -110,13 +120,37 @@ def test_culling_is_exact_near_the_surface():
     grid = make_grid(scene, resolution=64, block=8)
     culled = build_band(field, grid, cull=True)
     full = build_band(field, grid, cull=False)
-    assert np.array_equal(culled.blocks, full.blocks)
-    assert np.array_equal(culled.voxels, full.voxels)
+    np.testing.assert_array_equal(culled.voxels, full.voxels)
+    np.testing.assert_array_equal(culled.corners, full.corners)
     near = np.abs(full.values) < 2 * grid.voxel
     assert near.sum() > 1000
     np.testing.assert_array_equal(culled.values[near], full.values[near])
-    assert np.array_equal(np.sign(culled.values), np.sign(full.values))
+    assert np.array_equal(culled.values < 0, full.values < 0)
     assert culled.mean_shapes < len(scene.shapes)       # it did leave shapes out
+    assert full.mean_shapes == len(scene.shapes)
+
+
+def test_interior_culling_keeps_the_fold_exact():
+    """A box deep inside an intersected sphere drops the sphere; deep inside a union it starts
+    a 'full' fold; both give the full fold's values near the surface."""
+    scene = Scene([Shape.of(2, slots={"a": 2.0}),
+                   Shape.of(13, slots={"a": 0.6}, op=Op.INTERSECT),
+                   Shape.of(0, slots={"a": 0.3, "b": 1.0}, op=Op.SUBTRACT),
+                   Shape.of(2, slots={"a": 3.0}, position=(0, 0, 3.2)),
+                   Shape.of(13, slots={"a": 0.5}, position=(0, 0, 0.9), op=Op.INTERSECT)])
+    field = SceneField(scene)
+    lo = np.array([[-0.7, -0.7, -0.7], [-0.2, -0.2, 0.5]])
+    plan = field.plan(lo, lo + 0.4, 0.05)
+    folds = [plan.folds[g] for g in plan.group_of_box]
+    assert all(len(f) < len(scene.shapes) for f in folds)
+    rng = np.random.default_rng(3)
+    for box, fold in zip(lo, folds):
+        pts = box + rng.random((4000, 3)) * 0.4
+        full = field.distance(pts)
+        part = field._run(field.subset(fold), pts)
+        near = np.abs(full) < 0.05
+        np.testing.assert_array_equal(part[near], full[near])
+        assert np.array_equal(part < 0, full < 0)
 
 
 def test_csg_scene_is_watertight_and_close():

@@ -22,26 +22,17 @@ _REFINE_STEPS = 3
 
 def _edges(band: Band):
     """Unique cut voxel edges: (start sample (E, 3) global, axis (E,), v0, v1)."""
-    b = band.grid.block
-    vals = band.values[band.active]
-    origin = band.blocks[band.active] * b
-    starts, axes, v0s, v1s = [], [], [], []
-    for axis in range(3):
-        lo = [slice(None)] * 4
-        hi = [slice(None)] * 4
-        lo[axis + 1], hi[axis + 1] = slice(0, b), slice(1, b + 1)
-        a, c = vals[tuple(lo)], vals[tuple(hi)]
-        cut = (a < 0) != (c < 0)
-        bi, x, y, z = np.nonzero(cut)
-        starts.append(origin[bi] + np.stack([x, y, z], -1))
-        axes.append(np.full(len(bi), axis))
-        v0s.append(a[cut])
-        v1s.append(c[cut])
-    start, axis = np.concatenate(starts), np.concatenate(axes)
-    v0, v1 = np.concatenate(v0s).astype(float), np.concatenate(v1s).astype(float)
-    key = (start[:, 0] << 42) | (start[:, 1] << 22) | (start[:, 2] << 2) | axis
-    _, first = np.unique(key, return_index=True)      # block faces hold edges twice
-    return start[first], axis[first], v0[first], v1[first]
+    from . import mc_table as mc
+    vals = band.values[band.corners]
+    inside = vals < 0
+    cut = inside[:, mc.EDGE_LO] != inside[:, mc.EDGE_HI]
+    r, e = np.nonzero(cut)
+    key = band.corners[r, mc.EDGE_LO[e]] * 3 + mc.EDGE_AXIS[e]
+    _, first = np.unique(key, return_index=True)      # up to four voxels share an edge
+    r, e = r[first], e[first]
+    start = band.voxels[r].astype(np.int64) + mc.CORNERS[mc.EDGE_LO[e]]
+    return (start, mc.EDGE_AXIS[e], vals[r, mc.EDGE_LO[e]].astype(float),
+            vals[r, mc.EDGE_HI[e]].astype(float))
 
 
 def _crossings(field: SceneField, p0, p1, v0, v1):
@@ -60,19 +51,11 @@ def _crossings(field: SceneField, p0, p1, v0, v1):
 
 
 def _corner_values(band: Band, voxels: np.ndarray) -> np.ndarray:
-    """(V, 8) sample values at the corners of global voxels (all inside kept blocks)."""
-    b = band.grid.block
-    lookup = np.full(band.grid.blocks, -1, np.int64)
-    lookup[tuple(band.blocks.T)] = np.arange(len(band.blocks))
-    blk = lookup[tuple((voxels // b).T)]
-    if np.any(blk < 0):
+    """(V, 8) sample values at the corners of global voxels (all crossed by the surface)."""
+    rows = band.rows_of(voxels)
+    if np.any(rows < 0):
         raise RuntimeError("a cut voxel lies outside the narrow band")
-    local = voxels % b
-    out = np.empty((len(voxels), 8), np.float32)
-    for c, off in enumerate(_CORNERS):
-        x = local + off
-        out[:, c] = band.values[blk, x[:, 0], x[:, 1], x[:, 2]]
-    return out
+    return band.values[band.corners[rows]]
 
 
 # the four voxels around an edge along `axis`, in a cycle, as offsets to the edge's start

@@ -1,60 +1,118 @@
-"""Marching cubes over the band's blocks, welded into one indexed mesh.
+"""Marching cubes over the band's surface voxels, vectorised, welded by construction.
 
-Each block is meshed by scikit-image's Lewiner marching cubes (topologically consistent: a face's
-ambiguity is decided from that face's four values alone, so neighbouring blocks agree). Vertices
-on a block's faces appear in both neighbours; they are welded exactly by the grid edge they lie
-on, an integer key, never by a distance tolerance.
+Each voxel's case (which corners are inside, value < 0) and, for faces whose inside corners are
+diagonal, the asymptotic decider's answer (the bilinear saddle is inside exactly when the inside
+pair's |product| exceeds the outside pair's) pick a row of ``mc_table``. A face's decision uses
+only that face's four values, so the two voxels sharing it agree and the mesh is closed.
+
+Vertices are numbered by the grid edge they lie on (the sample at its lower end and its axis), so
+every voxel around an edge refers to the same vertex: the mesh is welded without any search by
+distance. A vertex that lands exactly on a sample (a value of exactly 0) is merged with the
+others there and triangles that collapse are dropped.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ..jobs import check
+from . import mc_table as mc
 from .band import Band
 
-# key = i << 43 | j << 23 | k << 3 | code; code 0-2: on the edge along that axis, 3: on a sample,
-# 4: inside a cell (Lewiner's extra vertex for some ambiguous cases, never shared)
-_ON_SAMPLE, _INSIDE = 3, 4
-_NEAR_INTEGER = 1e-4     # in voxels; skimage's float32 positions are good to ~1e-6 here
+_UNIT = np.eye(3)
 
 
-def vertex_keys(coords: np.ndarray) -> np.ndarray:
-    """Integer keys of vertices at grid coordinates (N, 3) (in voxels from the grid's origin)."""
-    r = np.rint(coords)
-    frac = np.abs(coords - r) > _NEAR_INTEGER
-    nfrac = frac.sum(1)
-    base = np.where(frac, np.floor(coords), r).astype(np.int64)
-    code = np.where(nfrac == 0, _ON_SAMPLE, np.where(nfrac == 1, np.argmax(frac, 1), _INSIDE))
-    return (base[:, 0] << 43) | (base[:, 1] << 23) | (base[:, 2] << 3) | code.astype(np.int64)
+def face_bits(values: np.ndarray, inside: np.ndarray) -> np.ndarray:
+    """(N,) bit 2a + s set where face (a, s) is ambiguous and its inside corners are joined."""
+    bits = np.zeros(len(values), np.int64)
+    for f, q in enumerate(mc.FACE_CORNERS):
+        i0, i1, i2, i3 = (inside[:, c] for c in q)
+        diagonal = (i0 == i2) & (i1 == i3) & (i0 != i1)
+        p02 = np.abs(values[:, q[0]] * values[:, q[2]])
+        p13 = np.abs(values[:, q[1]] * values[:, q[3]])
+        joined = np.where(i0, p02 > p13, p13 > p02)
+        bits |= (diagonal & joined).astype(np.int64) << f
+    return bits
 
 
-def weld(coords: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Merge vertices with equal keys; drop faces that collapse."""
-    keys = vertex_keys(coords)
-    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
-    faces = inverse.reshape(-1)[faces]
-    ok = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
-    return coords[first], faces[ok]
-
-
-def marching_cubes_band(band: Band, progress=None, cancel=None, progress_span=(0.0, 1.0)):
-    """(vertices in world units (V, 3), faces (F, 3) int64), welded, normals pointing outwards."""
-    from skimage.measure import marching_cubes
-    grid, b = band.grid, band.grid.block
-    v = band.values.reshape(len(band.values), -1)
-    active = np.flatnonzero(band.active & (v.min(1) < 0) & (v.max(1) > 0))
-    all_verts, all_faces, count = [], [], 0
-    a, span = progress_span[0], progress_span[1] - progress_span[0]
-    for n, i in enumerate(active):
-        if n % 256 == 0:
-            check(cancel)
-            if progress:
-                progress(a + span * n / max(len(active), 1), f"marching cubes {n}/{len(active)}")
-        verts, faces, _, _ = marching_cubes(band.values[i], 0.0, gradient_direction="descent")
-        all_verts.append(verts.astype(np.float64) + band.blocks[i] * b)
-        all_faces.append(faces.astype(np.int64) + count)
-        count += len(verts)
-    if not all_verts:
+def marching_cubes_band(band: Band, progress=None, cancel=None):
+    """(vertices in world units (V, 3), faces (F, 3) int64), welded, wound outwards."""
+    grid = band.grid
+    tb = mc.table()
+    if not len(band.voxels):
         return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
-    coords, faces = weld(np.concatenate(all_verts), np.concatenate(all_faces))
+    n = len(band.voxels)
+    corner_rows = band.corners.reshape(-1)
+    vals = band.values[band.corners]                               # (N, 8)
+    inside = vals < 0
+    case = np.packbits(inside, axis=1, bitorder="little")[:, 0].astype(np.int64)
+    row = case * 64
+    amb = np.flatnonzero(tb.ambiguous[case])
+    if len(amb):
+        row[amb] += face_bits(vals[amb], inside[amb])
+    check(cancel)
+    if progress:
+        progress(0.3, f"marching cubes: {n} voxels")
+
+    # one vertex per cut grid edge, numbered through a flag array over (sample, axis)
+    flat = np.flatnonzero(tb.cut[case])                            # voxel * 12 + edge
+    r, e = flat // 12, flat % 12
+    lo = corner_rows[r * 8 + mc.EDGE_LO[e]]
+    key = lo * 3 + mc.EDGE_AXIS[e]
+    used = np.zeros(3 * len(band.values), bool)
+    used[key] = True
+    number = np.cumsum(used, dtype=np.int64) - 1
+    vid = number[key]
+    n_vertices = int(number[-1]) + 1
+    per_voxel = np.full(n * 13, -1, np.int64)
+    per_voxel[r * 13 + e] = vid
+    # each vertex computed once, from any one voxel that refers to it
+    one = np.empty(n_vertices, np.int64)
+    one[vid] = np.arange(len(vid))
+    r1, e1, lo1 = r[one], e[one], lo[one]
+    hi1 = corner_rows[r1 * 8 + mc.EDGE_HI[e1]]
+    v0 = band.values[lo1].astype(np.float64)
+    v1 = band.values[hi1].astype(np.float64)
+    t = v0 / (v0 - v1)
+    coords = (band.voxels[r1] + mc.CORNERS[mc.EDGE_LO[e1]]).astype(np.float64)
+    coords[np.arange(n_vertices), mc.EDGE_AXIS[e1]] += t
+    per_voxel = per_voxel.reshape(n, 13)
+
+    # loops that need an extra vertex: at the mean of their edges' vertices
+    centre_rows = tb.centre[row]
+    extra = np.flatnonzero(centre_rows.any(1))
+    if len(extra):
+        m = centre_rows[extra]
+        ids = np.where(m, per_voxel[extra, :12], 0)
+        mean = (coords[ids] * m[..., None]).sum(1) / m.sum(1, keepdims=True)
+        per_voxel[extra, 12] = n_vertices + np.arange(len(extra))
+        coords = np.concatenate([coords, mean])
+    check(cancel)
+
+    # triangles: the row's edge triples, through the voxel's vertex ids
+    count = tb.count[row].astype(np.int64)
+    tri_voxel = np.repeat(np.arange(n), count)
+    first = np.cumsum(count) - count
+    k = np.arange(len(tri_voxel)) - first[tri_voxel]
+    width = tb.edges.shape[1]
+    local = tb.edges.reshape(-1)[(row[tri_voxel] * width + 3 * k)[:, None] + np.arange(3)]
+    faces = per_voxel.reshape(-1)[tri_voxel[:, None] * 13 + local]
+
+    on_sample = (t == 0) | (t == 1)
+    if on_sample.any():
+        sample = np.where(t == 0, lo1, hi1)[on_sample]
+        coords, faces = _merge_on_samples(coords, faces, np.flatnonzero(on_sample), sample)
     return grid.lo + coords * grid.voxel, faces
+
+
+def _merge_on_samples(coords, faces, vertex, sample):
+    """Vertices sitting exactly on one sample become one; collapsed triangles go."""
+    target = np.arange(len(coords))
+    _, first, inverse = np.unique(sample, return_index=True, return_inverse=True)
+    target[vertex] = vertex[first][inverse.reshape(-1)]
+    faces = target[faces]
+    ok = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    faces = faces[ok]
+    kept = np.zeros(len(coords), bool)
+    kept[faces.reshape(-1)] = True
+    renumber = np.cumsum(kept) - 1
+    return coords[kept], renumber[faces]

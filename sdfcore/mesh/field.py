@@ -69,6 +69,12 @@ class SceneField:
         self.k = k
         self.slack = 2 * float(k.max(initial=0.0)) + float(k.sum()) / 4
         self.samples = 0                      # how many point evaluations this field has done
+        self.shape_evals = 0                  # shapes evaluated, summed over culled evaluations
+        self._subsets = {}
+        self.full_fold = tuple((i, int(op)) for i, op in enumerate(self.ops))
+        self.centre_evals = 0                 # single-shape evaluations spent on culling
+        # shapes whose own distance is exact (culling by their value at a box's centre)
+        self._exact = [i for i, s in enumerate(self.shapes) if s.primitive.kind == "exact"]
         self.workers = int(workers) if workers else min(2, os.cpu_count() or 1)
         self._executor = None
 
@@ -139,8 +145,8 @@ class SceneField:
             if not len(sel):
                 continue
             if not kept:            # cannot happen next to a surface; evaluate in full anyway
-                kept = list(range(len(self.shapes)))
-            st = self.subset(kept) if len(kept) < len(self.shapes) else self.st
+                kept = self.full_fold
+            st = self.subset(kept)
             d[sel], c[sel], g[sel] = self.attributes(points[sel], precise=False, st=st)
         return d, c, g
 
@@ -175,55 +181,111 @@ class SceneField:
         reach = np.broadcast_to(np.asarray(reach, float), (len(box_lo),))
         return dist <= (reach[:, None] + self.slack + self.k[None])
 
-    def reduced_fold(self, near: np.ndarray) -> list[int]:
-        """Indices of the shapes whose fold equals the full one near the surface (see module doc)."""
-        kept: list[int] = []
-        for i, is_near in enumerate(near):
-            if is_near:
-                kept.append(i)
-            elif self.ops[i] in (Op.INTERSECT, Op.SUBTRACT_REVERSED):
-                kept = []                     # everything here is outside: start again empty
-        return kept
+    def reduced_fold(self, state: np.ndarray):
+        """The fold, as (shape, op) pairs, equal to the full one near the surface in a box where
+        shape i is near (state 0), farther than the reach outside (1) or inside (-1); None when
+        no such fold exists (then the box is evaluated in full). See the module doc.
+        """
+        kept: list[tuple[int, int]] = []
+        full = False                      # the accumulator is below -reach everywhere
+        for i, where in enumerate(state):
+            op = self.ops[i]
+            if where == 0:
+                if not full:
+                    kept.append((i, int(op)))
+                elif op == Op.INTERSECT:  # max(full, d) = d: the shape alone, as a union
+                    kept, full = [(i, int(Op.UNION))], False
+                elif op == Op.SUBTRACT_REVERSED:
+                    kept, full = [], False
+                elif op == Op.SUBTRACT:
+                    return None           # the complement of one shape: not a fold we can write
+            elif where > 0:
+                if op in (Op.INTERSECT, Op.SUBTRACT_REVERSED):
+                    kept, full = [], False    # everything here is outside: start again empty
+            else:
+                if op == Op.UNION:
+                    kept, full = [], True
+                elif op == Op.SUBTRACT:
+                    kept, full = [], False
+                elif op == Op.SUBTRACT_REVERSED:
+                    return None
+        return None if full else tuple(kept)
 
-    def subset(self, kept: list[int]):
+    def subset(self, fold):
+        """SceneTensors of a reduced fold ((shape, op) pairs), cached."""
+        if fold == self.full_fold:
+            return self.st
+        if fold not in self._subsets:
+            self._subsets[fold] = self._subset(fold)
+        return self._subsets[fold]
+
+    def _subset(self, fold):
         from ..evaluate import SceneTensors
         st = self.st
+        kept = [i for i, _ in fold]
         idx = self.torch.as_tensor(kept, dtype=self.torch.long)
-        return SceneTensors(index=[st.index[i] for i in kept], op=[st.op[i] for i in kept],
+        return SceneTensors(index=[st.index[i] for i in kept], op=[op for _, op in fold],
                             position=st.position[idx], rotation=st.rotation[idx],
                             dims=st.dims[idx], rgb=st.rgb[idx], blend=st.blend[idx])
 
+    def shape_sides(self, centres: np.ndarray, radius: np.ndarray) -> np.ndarray:
+        """(M, S) int8: +1 / -1 where shape s alone is farther than radius[m] outside / inside
+        from every point of the ball around centres[m], else 0. Only exact distances are used
+        (a bound may change by more than the distance it moved), and only hard shapes count
+        as inside (a smooth one blends beyond its own surface)."""
+        out = np.zeros((len(centres), len(self.shapes)), np.int8)
+        for i in self._exact:
+            d = self._run(self.subset(((i, int(Op.UNION)),)), centres.astype(np.float32))
+            out[:, i] = np.where(d > radius + self.k[i], 1, 0)
+            if self.k[i] == 0:
+                out[:, i] = np.where(d < -radius, -1, out[:, i])
+        return out
+
     def plan(self, box_lo: np.ndarray, box_hi: np.ndarray, reach, cull: bool = True) -> "Plan":
         """Which shapes each box (M, 3) needs, as groups of boxes sharing one reduced fold."""
-        if not cull or len(self.shapes) == 1:
-            return Plan(np.zeros(len(box_lo), np.int64), [list(range(len(self.shapes)))])
-        near = self.near_shapes(box_lo, box_hi, reach)
-        keys, group_of_box = np.unique(near, axis=0, return_inverse=True)
-        return Plan(group_of_box.reshape(-1), [self.reduced_fold(k) for k in keys])
+        if not cull or len(self.shapes) == 1 or not len(box_lo):
+            return Plan(np.zeros(len(box_lo), np.int64), [self.full_fold])
+        reach = np.broadcast_to(np.asarray(reach, float), (len(box_lo),))
+        state = np.where(self.near_shapes(box_lo, box_hi, reach), 0, 1).astype(np.int8)
+        if self._exact:
+            half = np.linalg.norm(box_hi - box_lo, axis=1) / 2
+            sides = self.shape_sides((box_lo + box_hi) / 2, half + reach + self.slack)
+            state = np.where(state == 0, sides, state)
+        self.centre_evals += len(box_lo) * len(self._exact)
+        keys, group_of_box = np.unique(state, axis=0, return_inverse=True)
+        folds = [self.reduced_fold(k) for k in keys]
+        folds = [self.full_fold if f is None else f for f in folds]
+        return Plan(group_of_box.reshape(-1), folds)
 
     def distance_planned(self, points: np.ndarray, owner: np.ndarray, plan: "Plan") -> np.ndarray:
-        """Distances at points (N, 3), point n lying in box owner[n] of the plan's boxes.
+        """Distances at points (N, 3), point n lying in box owner[n] of the plan's boxes."""
+        return self.distance_grouped(points, plan.group_of_box[owner], plan)
 
-        Boxes that keep the same shapes are evaluated together, so the per-call cost of torch
-        is paid once per distinct shape subset, not once per box.
+    def distance_grouped(self, points: np.ndarray, group: np.ndarray, plan: "Plan") -> np.ndarray:
+        """Distances at points (N, 3), point n evaluated with the plan's fold group[n].
+
+        Points sharing a fold are evaluated together, so the per-call cost of torch is paid once
+        per distinct shape subset, not once per box.
         """
-        if len(plan.folds) == 1:
-            kept = plan.folds[0]
-            if len(kept) == len(self.shapes):
-                return self._run(self.st, points)
+        self.shape_evals += sum(len(f) * c for f, c in
+                                zip(plan.folds, np.bincount(group, minlength=len(plan.folds))))
+        if len(plan.folds) == 1 and plan.folds[0] == self.full_fold:
+            return self._run(self.st, points)
         out = np.empty(len(points), np.float32)
-        group_of_point = plan.group_of_box[owner]
-        order = np.argsort(group_of_point, kind="stable")
-        bounds = np.searchsorted(group_of_point[order], np.arange(len(plan.folds) + 1))
-        for g, kept in enumerate(plan.folds):
-            sel = order[bounds[g]:bounds[g + 1]]
+        if len(plan.folds) <= 8:           # a few passes beat sorting a million points
+            selections = ((g, np.flatnonzero(group == g)) for g in range(len(plan.folds)))
+        else:
+            order = np.argsort(group, kind="stable")
+            bounds = np.searchsorted(group[order], np.arange(len(plan.folds) + 1))
+            selections = ((g, order[bounds[g]:bounds[g + 1]]) for g in range(len(plan.folds)))
+        for g, sel in selections:
+            kept = plan.folds[g]
             if not len(sel):
                 continue
             if not kept:
                 out[sel] = EMPTY
                 continue
-            out[sel] = self._run(self.subset(kept) if len(kept) < len(self.shapes) else self.st,
-                                 points[sel])
+            out[sel] = self._run(self.subset(kept), points[sel])
         return out
 
     def distance_in_boxes(self, points, owner, box_lo, box_hi, reach, cull: bool = True):
