@@ -232,3 +232,19 @@ def test_scene_dataset_reads_images_and_targets(tmp_path, renderer):
     images, targets = next(iter(loader))
     assert images.shape == (4, 3, 24, 24) and targets["dims"].shape == (4, 3, 12)
     assert ds.scene(2).shapes == sc.shapes
+
+
+def test_png_writer_round_trips_rgb_and_grey_through_pillow():
+    import io
+    from PIL import Image
+    from sdfcore.dataset.png import png_bytes
+    rng = np.random.default_rng(3)
+    rgb = rng.integers(0, 256, (7, 5, 3), dtype=np.uint8)
+    rgb[3:] = rgb[2]                                    # equal rows: Up filter gives zeros
+    grey = rng.integers(0, 4, (6, 9), dtype=np.uint8)
+    for a, mode in ((rgb, "RGB"), (grey, "L")):
+        with Image.open(io.BytesIO(png_bytes(a, 1))) as im:
+            assert im.mode == mode and np.array_equal(np.asarray(im), a)
+    assert png_bytes(rgb, 1) == png_bytes(rgb.copy(), 1)
+    with pytest.raises(ValueError, match="uint8"):
+        png_bytes(rgb.astype(np.float32), 1)

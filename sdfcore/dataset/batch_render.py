@@ -16,7 +16,7 @@ sharded, batched or resumed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -26,6 +26,7 @@ from ..scene import OP_FUNCTIONS, Op, Scene
 FLOATS_PER_SLOT = codegen.FLOATS_PER_SHAPE + 4   # + vec4 kind (type case, operation)
 ATLAS_PIXELS = 2048 * 2048                        # framebuffer size limit per batch
 MAX_TILES = 256
+FLUSH_EVERY = 16                                  # tiles drawn between flushes
 SIGNED_OPS = (int(Op.UNION), int(Op.INTERSECT), int(Op.SUBTRACT))   # one opUnion in slotOp
 
 
@@ -164,33 +165,6 @@ class BatchRenderer:
             self._atlas[key] = (self.ctx.framebuffer(attachments), colour, data)
         return self._atlas[key]
 
-    def render(self, scenes: list[Scene], width: int, height: int, key: SlotProgramKey,
-               tiles: list[int] | None = None, masks: bool = False):
-        """Colour (B, H, W, 3) uint8 and, with masks, shape id + 1 per pixel (B, H, W) uint8.
-
-        `tiles` gives each scene's tile in the atlas (default: in order); a new atlas pass
-        starts whenever a tile index does not increase.
-        """
-        cols, rows = atlas_grid(width, height)
-        per_atlas = cols * rows
-        n = len(scenes)
-        if tiles is None:
-            tiles = [i % per_atlas for i in range(n)]
-        if len(tiles) != n or any(not 0 <= t < per_atlas for t in tiles):
-            raise ValueError(f"need one tile index in 0..{per_atlas - 1} per scene")
-        out = np.empty((n, height, width, 3), np.uint8)
-        ids = np.zeros((n, height, width), np.uint8) if masks else None
-        stride = -(-key.slots * FLOATS_PER_SLOT * 4 // self._align) * self._align
-        start = 0
-        while start < n:
-            end = start + 1
-            while end < n and tiles[end] > tiles[end - 1]:
-                end += 1
-            self._pass(scenes[start:end], tiles[start:end], width, height, cols, key,
-                       stride, out[start:end], ids[start:end] if masks else None)
-            start = end
-        return out, ids
-
     def _sky(self, pkey: SlotProgramKey, scene: Scene, width: int, height: int) -> np.ndarray:
         """The background a missed ray shows, (H, W, 3) top row first: it depends only on the
         pixel and the sky colours, so it is drawn once (by this program, zero shapes)."""
@@ -228,58 +202,176 @@ class BatchRenderer:
         prog["Shapes"].binding = 0
         return prog, self.renderer.vao_for(prog)
 
-    def _pass(self, scenes, tiles, width, height, cols, key, stride, out, ids):
-        # Only the screen rectangle that can show a surface is shaded (a scissor per tile); the
-        # rest of the tile is sky, copied from the program's own sky. The shaded pixels are the
-        # ones a full draw computes, so the picture is the same, for a fraction of the cost.
-        rows = atlas_grid(width, height)[1]
-        rects = [screen_rect(sc, width, height) if self.scissor else (0, 0, width, height)
-                 for sc in scenes]
+    def render(self, scenes: list[Scene], width: int, height: int, key: SlotProgramKey,
+               tiles: list[int] | None = None, masks: bool = False):
+        """Colour (B, H, W, 3) uint8 and, with masks, shape id + 1 per pixel (B, H, W) uint8.
+
+        `tiles` gives each scene's tile in the atlas (default: in order); a new atlas pass
+        starts whenever a tile index does not increase.
+        """
+        cols, rows = atlas_grid(width, height)
+        per_atlas = cols * rows
+        n = len(scenes)
+        if tiles is None:
+            tiles = [i % per_atlas for i in range(n)]
+        if len(tiles) != n or any(not 0 <= t < per_atlas for t in tiles):
+            raise ValueError(f"need one tile index in 0..{per_atlas - 1} per scene")
+        out = np.empty((n, height, width, 3), np.uint8)
+        ids = np.zeros((n, height, width), np.uint8) if masks else None
+        start = 0
+        while start < n:
+            end = start + 1
+            while end < n and tiles[end] > tiles[end - 1]:
+                end += 1
+            batch = self.prepare(scenes[start:end], tiles[start:end], width, height, key, masks)
+            self.submit(batch)
+            self.collect(batch, out[start:end], ids[start:end] if masks else None)
+            start = end
+        return out, ids
+
+    # --- one atlas pass in three steps, so a caller can overlap them ---------------------------
+    # prepare (CPU only) -> submit (draw calls; llvmpipe starts rendering on its own threads) ->
+    # collect (waits without holding the GIL, reads back, composites). `generate` prepares the
+    # next batch and encodes the last one's PNGs while llvmpipe renders this one.
+    def prepare(self, scenes, tiles, width: int, height: int, key: SlotProgramKey,
+                masks: bool = False) -> "AtlasBatch":
+        """Everything about one atlas pass that needs no GL: rectangles, programs, uniforms."""
+        cols, rows = atlas_grid(width, height)
+        if any(b <= a for a, b in zip(tiles, tiles[1:])) or not 0 <= tiles[0] < cols * rows:
+            raise ValueError("one atlas pass needs increasing tile indices inside the atlas")
         keys = [self.scene_key(key, sc) for sc in scenes]
-        skies = [self._sky(k, sc, width, height) for k, sc in zip(keys, scenes)]
-        fbo, colour, data = self._framebuffer(cols * width, rows * height, ids is not None)
-        fbo.use()
+        stride = -(-key.slots * FLOATS_PER_SLOT * 4 // self._align) * self._align
         blob = np.zeros((len(scenes), stride // 4), np.float32)
         for j, (sc, k) in enumerate(zip(scenes, keys)):
             blob[j, :k.slots * FLOATS_PER_SLOT] = pack_slots(sc, k).ravel()
-        ubo = self.ctx.buffer(blob.tobytes())
+        # Only the screen rectangle that can show a surface is shaded (a scissor per tile); the
+        # rest of the tile is sky, copied from the program's own sky. The shaded pixels are the
+        # ones a full draw computes, so the picture is the same, for a fraction of the cost.
+        rects = [screen_rect(sc, width, height) if self.scissor else (0, 0, width, height)
+                 for sc in scenes]
+        return AtlasBatch(list(scenes), list(tiles), width, height, cols, rows, keys, stride,
+                          blob, rects, masks)
+
+    def submit(self, b: "AtlasBatch") -> None:
+        """Issue the pass's draws; llvmpipe starts on them at once (a flush every few tiles)."""
+        b.skies = [self._sky(k, sc, b.width, b.height) for k, sc in zip(b.keys, b.scenes)]
+        fbo = self._framebuffer(b.cols * b.width, b.rows * b.height, b.masks)[0]
+        fbo.use()
+        b.ubo = self.ctx.buffer(b.blob.tobytes())
         try:
-            for j, (sc, t, rect, k) in enumerate(zip(scenes, tiles, rects, keys)):
+            drawn = 0
+            for j, (sc, t, rect, k) in enumerate(zip(b.scenes, b.tiles, b.rects, b.keys)):
                 if rect is None:
                     continue
-                x, y = (t % cols) * width, (t // cols) * height
+                x, y = (t % b.cols) * b.width, (t // b.cols) * b.height
                 prog, vao = self._program_for(k)
-                self.renderer.set_uniforms(prog, sc, width, height)
+                self.renderer.set_uniforms(prog, sc, b.width, b.height)
                 prog["u_count"].value = len(sc.visible_shapes())
-                ubo.bind_to_uniform_block(0, offset=j * stride, size=k.slots * FLOATS_PER_SLOT * 4)
-                fbo.viewport = (x, y, width, height)
+                b.ubo.bind_to_uniform_block(0, offset=j * b.stride,
+                                            size=k.slots * FLOATS_PER_SLOT * 4)
+                fbo.viewport = (x, y, b.width, b.height)
                 fbo.scissor = (x + rect[0], y + rect[1], rect[2], rect[3])
                 vao.render(vertices=3)
+                drawn += 1
+                if drawn % FLUSH_EVERY == 0:
+                    gl_flush()
             fbo.scissor = None
-            used_rows = tiles[-1] // cols + 1
-            shape = (used_rows * height, cols * width, 4)
-            region = (0, 0, cols * width, used_rows * height)
+            gl_flush()
+        except BaseException:
+            self.discard(b)
+            raise
+
+    def collect(self, b: "AtlasBatch", out=None, ids=None):
+        """Wait for the pass, read it back once, cut the tiles out: (out, ids) as `render`."""
+        n = len(b.scenes)
+        if out is None:
+            out = np.empty((n, b.height, b.width, 3), np.uint8)
+        if ids is None and b.masks:
+            ids = np.zeros((n, b.height, b.width), np.uint8)
+        fbo = self._framebuffer(b.cols * b.width, b.rows * b.height, b.masks)[0]
+        try:
+            gl_finish()             # the GIL is free meanwhile: other threads encode PNGs
+            used_rows = b.tiles[-1] // b.cols + 1
+            shape = (used_rows * b.height, b.cols * b.width, 4)
+            region = (0, 0, b.cols * b.width, used_rows * b.height)
             rgba = np.frombuffer(fbo.read(viewport=region, components=4), np.uint8).reshape(shape)
             d = None
-            if ids is not None:
+            if b.masks:
                 d = np.frombuffer(fbo.read(viewport=region, components=4, attachment=1,
                                            dtype="f4"), np.float32).reshape(shape)
         finally:
-            ubo.release()
-        for j, (t, rect) in enumerate(zip(tiles, rects)):
-            out[j] = skies[j]
+            self.discard(b)
+        w, h = b.width, b.height
+        for j, (t, rect) in enumerate(zip(b.tiles, b.rects)):
+            out[j] = b.skies[j]
             if ids is not None:
                 ids[j] = 0
             if rect is None:
                 continue
             rx, ry, rw, rh = rect
-            x, y = (t % cols) * width + rx, (t // cols) * height + ry
-            top = height - ry - rh                  # the rectangle's first row, top-down
+            x, y = (t % b.cols) * w + rx, (t // b.cols) * h + ry
+            top = h - ry - rh                       # the rectangle's first row, top-down
             out[j, top:top + rh, rx:rx + rw] = rgba[y:y + rh, x:x + rw, :3][::-1]
             if ids is not None:
                 tile = d[y:y + rh, x:x + rw][::-1]
                 ids[j, top:top + rh, rx:rx + rw] = np.where(
                     tile[..., 2] > 0.5, tile[..., 1] + 1.5, 0).astype(np.uint8)
+        return out, ids
+
+    def discard(self, b: "AtlasBatch") -> None:
+        """Free a submitted pass's uniform buffer (collect does; so must a failed caller)."""
+        if b.ubo is not None:
+            b.ubo.release()
+            b.ubo = None
+
+
+@dataclass(eq=False)
+class AtlasBatch:
+    """One atlas pass between prepare, submit and collect."""
+    scenes: list
+    tiles: list
+    width: int
+    height: int
+    cols: int
+    rows: int
+    keys: list
+    stride: int
+    blob: np.ndarray
+    rects: list
+    masks: bool
+    skies: list = field(default_factory=list)
+    ubo: object = None
+
+
+# llvmpipe renders on its own threads once draws are flushed; moderngl has no flush, and its
+# read-back waits holding the GIL. These two, called through ctypes (which releases the GIL),
+# start the work early and wait for it while Python threads run. Without them (no libOpenGL),
+# the read-back still waits, only less politely.
+def _gl_entry(name: str):
+    import ctypes
+    for lib in ("libOpenGL.so.0", "libGL.so.1"):
+        try:
+            fn = getattr(ctypes.CDLL(lib), name)
+        except (OSError, AttributeError):
+            continue
+        fn.restype, fn.argtypes = None, []
+        return fn
+    return lambda: None
+
+
+_GL: dict = {}
+
+
+def gl_flush() -> None:
+    if "flush" not in _GL:
+        _GL["flush"] = _gl_entry("glFlush")
+    _GL["flush"]()
+
+
+def gl_finish() -> None:
+    if "finish" not in _GL:
+        _GL["finish"] = _gl_entry("glFinish")
+    _GL["finish"]()
 
 
 def screen_rect(scene: Scene, width: int, height: int, pad: int = 2):

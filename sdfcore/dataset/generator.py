@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import errno
 import hashlib
-import io
 import json
 import os
 import platform
+import zlib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Optional
@@ -33,6 +33,7 @@ import numpy as np
 from ..io_utils import atomic_write_text
 from ..jobs import check, no_progress
 from .options import DatasetOptions
+from .png import png_bytes
 from .sampling import fixed_camera, image_name, sample_scene
 
 MANIFEST = "manifest.json"
@@ -71,8 +72,9 @@ def library_digest() -> str:
     h = hashlib.sha256(json.dumps(primitives.table_rows(), sort_keys=True, default=str).encode())
     for name in ("primitives.glsl", "ops.glsl", "raymarch.glsl"):
         h.update(codegen.shader_text(name).encode())
-    from . import batch_render
-    h.update(Path(batch_render.__file__).read_bytes())
+    from . import batch_render, png
+    for module in (batch_render, png):      # the slot programs and the PNG encoder
+        h.update(Path(module.__file__).read_bytes())
     return h.hexdigest()
 
 
@@ -82,6 +84,7 @@ def versions(ctx=None) -> dict:
     from .. import __version__
     v = {"sdfnet": __version__, "format": FORMAT_VERSION, "python": platform.python_version(),
          "numpy": np.__version__, "pillow": PIL.__version__, "moderngl": moderngl.__version__,
+         "zlib": zlib.ZLIB_RUNTIME_VERSION,
          "library_sha256": library_digest()}
     if ctx is not None:
         v["gl_renderer"] = ctx.info.get("GL_RENDERER", "")
@@ -150,13 +153,6 @@ def _write_json(path: Path, data: dict) -> None:
 
 
 # --- images -------------------------------------------------------------------------------------
-def png_bytes(array: np.ndarray, level: int) -> bytes:
-    from PIL import Image
-    buf = io.BytesIO()
-    Image.fromarray(array).save(buf, format="PNG", compress_level=level)
-    return buf.getvalue()
-
-
 def write_atomic(path: Path, data: bytes) -> None:
     """Temp file + rename: `path` appears whole or not at all (no fsync: a crash of the
     process, not of the machine, is what resume guards against)."""
@@ -225,23 +221,43 @@ def generate(options: DatasetOptions, out_dir, *, shard=None, progress=None, can
     total = max(1, len(todo))
     progress(0.0, f"{len(done)} of {len(ks)} images already there")
     written = 0
+    csv_text: dict[int, str] = {}       # CSV rows of the images sampled in this run
+    # A pipeline: while llvmpipe renders batch i on its threads, this thread samples and
+    # prepares batch i+1 and the pool encodes and writes batch i-1's PNGs.
+    inflight = None
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
         pending = []
-        for chunk in _atlas_chunks(todo, per_atlas, batch or per_atlas):
-            check(cancel)
-            scenes = [sample_scene(options, k) for k in chunk]
-            images, ids = br.render(scenes, w, h, key, tiles=[k % per_atlas for k in chunk],
-                                    masks=options.masks)
-            for f in pending:           # at most one batch of encodes in flight
+        try:
+            for chunk in [*_atlas_chunks(todo, per_atlas, batch or per_atlas), None]:
+                ready = None
+                if chunk is not None:
+                    check(cancel)
+                    scenes = [sample_scene(options, k) for k in chunk]
+                    csv_text.update(csv_rows(options, dict(zip(chunk, scenes)))[1])
+                    ready = (chunk, br.prepare(scenes, [k % per_atlas for k in chunk], w, h,
+                                               key, options.masks))
+                if inflight is not None:
+                    done_chunk, pass_ = inflight
+                    inflight = None
+                    images, ids = br.collect(pass_)
+                    for f in pending:       # at most one batch of encodes in flight
+                        f.result()
+                    pending = [pool.submit(_save, out, k, images[j],
+                                           ids[j] if ids is not None else None,
+                                           options.png_compression)
+                               for j, k in enumerate(done_chunk)]
+                    written += len(done_chunk)
+                    progress(written / total * 0.98, f"{len(done) + written} of {len(ks)} images")
+                if ready is not None:
+                    br.submit(ready[1])
+                    inflight = ready
+            for f in pending:
                 f.result()
-            pending = [pool.submit(_save, out, k, images[j], ids[j] if ids is not None else None,
-                                   options.png_compression) for j, k in enumerate(chunk)]
-            written += len(chunk)
-            progress(written / total * 0.98, f"{len(done) + written} of {len(ks)} images")
-        for f in pending:
-            f.result()
+        finally:
+            if inflight is not None:
+                br.discard(inflight[1])
     check(cancel)
-    _write_part(options, out, shard)
+    _write_part(options, out, shard, csv_text)
     progress(0.99, "writing dataset.csv")
     manifest = finalize(out) if _all_parts(out, shard[1]) else read_manifest(out)
     progress(1.0, "done")
@@ -279,20 +295,40 @@ def include_camera(options: DatasetOptions) -> bool:
     return options.vary_camera or fixed_camera(options) != Camera(fov_y=60.0)
 
 
-def format_rows(options: DatasetOptions, ks) -> str:
+def csv_rows(options: DatasetOptions, scenes: dict) -> tuple[str, dict[int, str]]:
+    """The CSV header and each image's rows (newline-terminated), from its sampled scene."""
     from ..csvio import format_scenes
-    scenes = {image_name(k): sample_scene(options, k) for k in ks}
-    if not scenes:
+    text = format_scenes({image_name(k): sc for k, sc in scenes.items()},
+                         include_camera=include_camera(options))
+    header, _, body = text.partition("\n")
+    lines = body.splitlines(keepends=True)
+    rows, at = {}, 0
+    for k, sc in scenes.items():
+        rows[k] = "".join(lines[at:at + len(sc.shapes)])
+        at += len(sc.shapes)
+    return header, rows
+
+
+def format_rows(options: DatasetOptions, ks, known: dict[int, str] | None = None) -> str:
+    """dataset.csv's text for images ks; `known` holds rows already formatted (by k)."""
+    known = known or {}
+    ks = list(ks)
+    if not ks:
         return ""
-    return format_scenes(scenes, include_camera=include_camera(options))
+    missing = [k for k in ks if k not in known]
+    header, rows = csv_rows(options, {ks[0]: sample_scene(options, ks[0])})
+    for start in range(0, len(missing), 4096):      # sampled in slices: bounded memory
+        rows.update(csv_rows(options, {k: sample_scene(options, k)
+                                       for k in missing[start:start + 4096]})[1])
+    return header + "\n" + "".join(known[k] if k in known else rows[k] for k in ks)
 
 
 def _part_path(out: Path, shard) -> Path:
     return out / "shards" / f"part-{shard[0]}-of-{shard[1]}.csv"
 
 
-def _write_part(options, out: Path, shard) -> None:
-    text = format_rows(options, shard_range(options.size, shard))
+def _write_part(options, out: Path, shard, known: dict[int, str] | None = None) -> None:
+    text = format_rows(options, shard_range(options.size, shard), known)
     write_atomic(_part_path(out, shard), text.encode())
 
 
