@@ -296,7 +296,12 @@ void main() {
     gl_Position = vec4(mix(u_rect.xy, u_rect.zw, c), 0.0, 1.0);
 }
 """
+TILES_VERTEX = GLSL_VERSION + """
+in vec2 in_pos;        // corners of screen tiles, normalised device coordinates
+void main() { gl_Position = vec4(in_pos, 0.0, 1.0); }
+"""
 DEFERRED_PASSES = ("primary", "shadow", "ao")
+TILE = 32                       # pixels: the resolve pass shades the tiles shapes touch
 DEFERRED_MAX_SHAPES = 448       # 448 x 144 bytes fits the 64 KiB uniform block every driver has
 AO_REACH = 0.67                 # deferred.glsl: the last occlusion tap lies 0.62 along the normal
 
@@ -323,10 +328,11 @@ def deferred_capacity(n: int) -> int:
 def deferred_source(pass_name: str, index: int | None = None, capacity: int = 64) -> str:
     """Fragment source of one deferred pass: for shape type `index`, or the resolve pass."""
     head = GLSL_VERSION + "precision highp float;\n"
-    if pass_name == "resolve":
-        return head + "#define PASS_RESOLVE\n" + shader_text("deferred.glsl")
+    if pass_name in ("resolve", "sky"):
+        return head + f"#define PASS_{pass_name.upper()}\n" + shader_text("deferred.glsl")
     if pass_name not in DEFERRED_PASSES:
-        raise ValueError(f"unknown deferred pass {pass_name!r}; one of {DEFERRED_PASSES} or resolve")
+        raise ValueError(f"unknown deferred pass {pass_name!r}: one of {DEFERRED_PASSES}, "
+                         "resolve or sky")
     p = prims.get(index)
     args = ", ".join(["q"] + [_slot("u_index", sl.index) for sl in p.slots])
     return (head + f"#define PASS_{pass_name.upper()}\n" + select({p.fn}) + "\n"
@@ -393,6 +399,28 @@ def impostor_rects(scene: Scene, width: int, height: int) -> dict[str, np.ndarra
 
 
 # --- the interpreter: one shader for every scene (the baseline bench/render.py measures) ------
+
+def covered_tiles(rects: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(rows, cols) bool: the TILE x TILE pixel tiles that some rectangle (NDC) touches."""
+    rows, cols = -(-height // TILE), -(-width // TILE)
+    grid = np.zeros((rows, cols), bool)
+    for x0, y0, x1, y1 in rects:
+        if x0 >= x1 or y0 >= y1:
+            continue
+        c0, c1 = int((x0 + 1) / 2 * width) // TILE, int(math.ceil((x1 + 1) / 2 * width))
+        r0, r1 = int((y0 + 1) / 2 * height) // TILE, int(math.ceil((y1 + 1) / 2 * height))
+        grid[r0:-(-r1 // TILE), c0:-(-c1 // TILE)] = True
+    return grid
+
+
+def tile_vertices(grid: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Two triangles per covered tile, NDC float32 (6 per tile, 2 each)."""
+    r, c = np.nonzero(grid)
+    x0, x1 = c * TILE / width * 2 - 1, np.minimum((c + 1) * TILE / width, 1.0) * 2 - 1
+    y0, y1 = r * TILE / height * 2 - 1, np.minimum((r + 1) * TILE / height, 1.0) * 2 - 1
+    quads = np.stack([x0, y0, x1, y0, x0, y1, x0, y1, x1, y0, x1, y1], axis=1)
+    return quads.astype(np.float32).reshape(-1)
+
 
 def interpreter_source(max_shapes: int) -> str:
     """A fragment shader that loops over shapes and switches on their index at run time.

@@ -82,9 +82,10 @@ class GBuffer:
     geometry: object        # framebuffers: normal + data + albedo + depth
     shadows: object         # shadow
     occlusion: object       # ao0 + ao1
+    clearable: object       # data + depth: all the resolve needs cleared (normal, albedo: not)
 
     def release(self) -> None:
-        for obj in (self.geometry, self.shadows, self.occlusion, self.normal, self.data,
+        for obj in (self.geometry, self.shadows, self.occlusion, self.clearable, self.normal, self.data,
                     self.albedo, self.depth, self.shadow, self.ao0, self.ao1):
             obj.release()
 
@@ -220,7 +221,8 @@ class Renderer:
         if key in self._failed:             # do not retry a broken program every frame
             raise ShaderError(self._failed[key])
         if key not in self._programs:
-            vertex = codegen.VERTEX_SOURCE if pass_name == "resolve" else codegen.IMPOSTOR_VERTEX
+            vertex = {"sky": codegen.VERTEX_SOURCE, "resolve": codegen.TILES_VERTEX}.get(
+                pass_name, codegen.IMPOSTOR_VERTEX)
             try:
                 prog = self.ctx.program(vertex_shader=vertex, fragment_shader=codegen.deferred_source(
                     pass_name, index, capacity))
@@ -246,7 +248,8 @@ class Renderer:
         ao0 = ctx.texture(size, 4, dtype="f4")
         self._gbuffer = GBuffer(size, normal, data, albedo, depth, shadow, ao0, ao1,
                                 ctx.framebuffer([normal, data, albedo], depth),
-                                ctx.framebuffer([shadow]), ctx.framebuffer([ao0, ao1]))
+                                ctx.framebuffer([shadow]), ctx.framebuffer([ao0, ao1]),
+                                ctx.framebuffer([data], depth))
         return self._gbuffer
 
     def _draw_deferred(self, scene: Scene, fbo, width: int, height: int) -> None:
@@ -256,30 +259,47 @@ class Renderer:
         capacity = codegen.deferred_capacity(len(shapes))
         programs = {(p, s.index): self.deferred_program(p, s.index, capacity)
                     for p in codegen.DEFERRED_PASSES for s in shapes}
-        resolve = self.deferred_program("resolve")
+        resolve, sky = self.deferred_program("resolve")[0], self.deferred_program("sky")
         g = self._targets(width, height)
-        packed = np.zeros((capacity, codegen.FLOATS_PER_SHAPE), np.float32)
-        packed[:len(shapes)] = codegen.pack_shapes(scene)[:len(shapes)]
-        ubo = ctx.buffer(packed.tobytes())
-        ubo.bind_to_uniform_block(0)
-        rects = codegen.impostor_rects(scene, width, height)
-        st = scene.settings
-        x, y, w, h = fbo.scissor
-        band = (x, y, min(w, width - x), min(h, height - y))
         samplers = {"u_gnormal": g.normal, "u_gdata": g.data, "u_galbedo": g.albedo,
                     "u_shadow": g.shadow, "u_ao0": g.ao0, "u_ao1": g.ao1}
         values = self.uniform_values(scene, width, height)
-        for prog, _ in list(programs.values()) + [resolve]:
+        for prog in [p for p, _ in programs.values()] + [resolve, sky[0]]:
             self.set_uniforms(prog, scene, width, height, values)
             if prog.get("Shapes", None) is not None:
                 prog["Shapes"].binding = 0
             for unit, name in enumerate(samplers):
                 if prog.get(name, None) is not None:
                     prog[name].value = unit
+        ctx.disable(moderngl.BLEND | moderngl.DEPTH_TEST)   # whatever the caller left on
+        fbo.use()
+        fbo.viewport = (0, 0, width, height)
+        sky[1].render(vertices=3)                   # the whole band; shapes' tiles follow
 
-        def draw_pass(pass_name: str, target) -> None:
+        rects = codegen.impostor_rects(scene, width, height)
+        tiles = codegen.covered_tiles(rects["primary"], width, height)
+        x, y, w, h = fbo.scissor
+        band = _intersect((x, y, w, h), (0, 0, width, height))
+        if tiles.any():
+            rows, cols = np.nonzero(tiles)
+            t = codegen.TILE
+            covered = (int(cols.min()) * t, int(rows.min()) * t,
+                       (int(cols.max()) + 1) * t - int(cols.min()) * t,
+                       (int(rows.max()) + 1) * t - int(rows.min()) * t)
+            band = _intersect(band, covered)
+        if not tiles.any() or band[2] <= 0 or band[3] <= 0:
+            return
+        packed = np.zeros((capacity, codegen.FLOATS_PER_SHAPE), np.float32)
+        packed[:len(shapes)] = codegen.pack_shapes(scene)[:len(shapes)]
+        ubo = ctx.buffer(packed.tobytes())
+        ubo.bind_to_uniform_block(0)
+        st = scene.settings
+
+        def draw_pass(pass_name: str, target, clear=None) -> None:
             target.viewport = (0, 0, width, height)
             target.scissor = band
+            if clear is not None:
+                target.clear(*clear, viewport=band)
             target.use()
             if pass_name != "primary":      # the primary pass writes the G-buffer: no sampling
                 for unit, tex in enumerate(samplers.values()):
@@ -293,10 +313,11 @@ class Renderer:
                 prog["u_rect"].value = (x0, y0, x1, y1)
                 vao.render(moderngl.TRIANGLE_STRIP, vertices=4)
 
+        vbo = ctx.buffer(codegen.tile_vertices(tiles, width, height).tobytes())
+        vao = ctx.vertex_array(resolve, [(vbo, "2f", "in_pos")])
         try:
-            ctx.disable(moderngl.BLEND)             # whatever the caller left on
-            g.geometry.scissor = band
-            g.geometry.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=band)
+            g.clearable.scissor = band
+            g.clearable.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=band)
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.depth_func = "<"
             draw_pass("primary", g.geometry)
@@ -305,23 +326,19 @@ class Renderer:
             ctx.blend_equation = moderngl.MIN
             ctx.enable(moderngl.BLEND)
             if extra and st.shadows:
-                g.shadows.scissor = band
-                g.shadows.clear(1.0, 1.0, 1.0, 1.0, viewport=band)
-                draw_pass("shadow", g.shadows)
+                draw_pass("shadow", g.shadows, (1.0, 1.0, 1.0, 1.0))
             if extra and st.ambient_occlusion:
-                g.occlusion.scissor = band
-                g.occlusion.clear(EMPTY, EMPTY, EMPTY, EMPTY, viewport=band)
-                draw_pass("ao", g.occlusion)
+                draw_pass("ao", g.occlusion, (EMPTY,) * 4)
         finally:
             ctx.disable(moderngl.BLEND | moderngl.DEPTH_TEST)
             ctx.blend_equation = moderngl.FUNC_ADD
-        prog, vao = resolve
         fbo.use()
         fbo.viewport = (0, 0, width, height)
         for unit, tex in enumerate(samplers.values()):
             tex.use(unit)
-        vao.render(vertices=3)
-        ubo.release()
+        vao.render()
+        for obj in (vao, vbo, ubo):
+            obj.release()
 
     def render(self, scene: Scene, width: int = 512, height: int = 512) -> RenderResult:
         fbo, colour, data = self._fbo(width, height)
@@ -369,6 +386,13 @@ class Renderer:
             for obj in (fbo, out, ids, tex):
                 obj.release()
         return res[:, 0].copy(), res[:, 1:4].copy()
+
+
+def _intersect(a, b) -> tuple[int, int, int, int]:
+    """Intersection of two (x, y, width, height) rectangles; width or height 0 when empty."""
+    x0, y0 = max(a[0], b[0]), max(a[1], b[1])
+    x1, y1 = min(a[0] + a[2], b[0] + b[2]), min(a[1] + a[3], b[1] + b[3])
+    return (x0, y0, max(0, x1 - x0), max(0, y1 - y0))
 
 
 _DEFAULT: Renderer | None = None

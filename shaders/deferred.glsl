@@ -12,7 +12,9 @@
 // bisection are raymarch.glsl's. Shadow and occlusion passes read the G-buffer and fold each
 // shape in with MIN blending (a hard union's distance is the minimum of its shapes').
 // sdfcore/codegen.py puts `#define PASS_...`, the shape's distance function and a one-shape
-// mapD (the shape u_shapes[u_index], with u_shapes and u_index) before this file; PASS_RESOLVE needs no mapD.
+// mapD (the shape u_shapes[u_index], with u_shapes and u_index) before this file; PASS_RESOLVE
+// and PASS_SKY need none. The sky pass fills the band and the resolve pass shades only the
+// screen tiles some shape's rectangle touches: llvmpipe would run the shading for sky pixels too.
 
 uniform vec3 u_cam_pos;
 uniform vec3 u_cam_fwd;
@@ -46,7 +48,7 @@ vec2 sphereSpan(vec3 ro, vec3 rd, vec4 s) {
     return vec2(-b - r, -b + r);
 }
 
-#ifndef PASS_RESOLVE
+#if !defined(PASS_RESOLVE) && !defined(PASS_SKY)
 uniform int u_max_steps;
 uniform float u_step_scale;
 
@@ -167,6 +169,20 @@ void main() {
 }
 #endif
 
+#if defined(PASS_RESOLVE) || defined(PASS_SKY)
+uniform vec3 u_sky_bottom;
+uniform vec3 u_sky_top;
+layout(location = 0) out vec4 f_colour;
+layout(location = 1) out vec4 f_data;
+#endif
+
+#ifdef PASS_SKY
+void main() {
+    f_colour = vec4(mix(u_sky_bottom, u_sky_top, gl_FragCoord.y / u_resolution.y), 1.0);
+    f_data = vec4(0.0, -1.0, 0.0, 0.0);
+}
+#endif
+
 #ifdef PASS_RESOLVE
 uniform sampler2D u_galbedo;
 uniform sampler2D u_shadow;
@@ -177,10 +193,6 @@ uniform float u_ambient;
 uniform int u_shadows;
 uniform int u_ao;
 uniform int u_original_look;
-uniform vec3 u_sky_bottom;
-uniform vec3 u_sky_top;
-layout(location = 0) out vec4 f_colour;
-layout(location = 1) out vec4 f_data;
 
 // raymarch.glsl's shading, from the G-buffer (kept apart so the dataset's shader digest holds)
 void main() {
