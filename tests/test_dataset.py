@@ -213,6 +213,19 @@ def test_scissor_changes_no_pixel_and_tile_position_hardly_any(renderer):
     assert diff.max() <= 3 and (diff.max(-1) > 0).mean() < 0.05
 
 
+def test_type_block_programs_draw_what_the_one_program_draws(renderer):
+    o = small(size=16, max_shapes=4, blend_range=(0.0, 0.5), vary_camera=True)
+    scenes = [sample_scene(o, k) for k in range(16)]
+    key = program_key(o)
+    blocked = BatchRenderer(renderer)
+    keys = {blocked.scene_key(key, sc) for sc in scenes}
+    assert len(keys) > 1 and any(len(k.types) < len(key.types) for k in keys)
+    for sc in scenes:                       # every type of the image is in its program
+        assert {s.index for s in sc.shapes} <= set(blocked.scene_key(key, sc).types)
+    one = BatchRenderer(renderer, blocks=1).render(scenes, *RES, key)[0]
+    assert np.array_equal(blocked.render(scenes, *RES, key)[0], one)
+
+
 def test_preview_matches_the_written_images(dataset):
     from sdfcore.dataset import preview_images
     out, _ = dataset

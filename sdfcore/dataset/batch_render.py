@@ -16,6 +16,7 @@ sharded, batched or resumed.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,6 +28,8 @@ FLOATS_PER_SLOT = codegen.FLOATS_PER_SHAPE + 4   # + vec4 kind (type case, opera
 ATLAS_PIXELS = 2048 * 2048                        # framebuffer size limit per batch
 MAX_TILES = 256
 FLUSH_EVERY = 16                                  # tiles drawn between flushes
+TYPE_BLOCKS = 4                                   # see BatchRenderer.scene_key
+MIN_BLOCK = 4                                     # types per block at least
 SIGNED_OPS = (int(Op.UNION), int(Op.INTERSECT), int(Op.SUBTRACT))   # one opUnion in slotOp
 
 
@@ -127,13 +130,14 @@ def atlas_grid(width: int, height: int) -> tuple[int, int]:
 class BatchRenderer:
     """Renders lists of scenes into (B, H, W, 3) uint8 arrays through tile atlases."""
 
-    def __init__(self, renderer=None, scissor: bool = True, per_count: bool = False):
+    def __init__(self, renderer=None, scissor: bool = True, blocks: int = TYPE_BLOCKS):
         from ..render import default_renderer
         self.scissor = scissor          # False shades whole tiles (same pixels, slower)
-        self.per_count = per_count      # False: one program of key.slots slots for every image
+        self.blocks = blocks            # 1: one program of all the family's types per image
         self.renderer = renderer or default_renderer()
         self.ctx = self.renderer.ctx
-        self._programs: dict[SlotProgramKey, object] = {}
+        # programs are shared by every BatchRenderer on this context (they cost a compile each)
+        self._programs: dict[SlotProgramKey, object] = _PROGRAMS.setdefault(self.ctx, {})
         self._atlas: dict[tuple, tuple] = {}
         self._skies: dict[tuple, np.ndarray] = {}
         self.compiles = 0
@@ -190,12 +194,22 @@ class BatchRenderer:
         return sky
 
     def scene_key(self, key: SlotProgramKey, scene: Scene) -> SlotProgramKey:
-        """The program that draws `scene`. With per_count, the family's types and operations
-        sized to the scene's shape count (a function of the scene alone, so an image always
-        comes from the same program); measured no faster on llvmpipe here, hence off."""
-        if not self.per_count:
+        """The program that draws `scene`: the family's types in the blocks the scene uses.
+
+        llvmpipe evaluates every type a program holds at every step, so a program of only the
+        types an image needs is faster, but one per type set would compile thousands. The
+        family's types are dealt into `blocks` fixed blocks; an image gets the union of the
+        blocks holding its types (at most 2^blocks - 1 programs; 1-4 of 17 types: 20% less
+        render time). The choice depends on the scene alone, so an image always comes from the
+        same program; and the programs compute the same numbers (same code per type, same fold).
+        """
+        n = max(1, min(self.blocks, len(key.types) // MIN_BLOCK))
+        if n == 1:
             return key
-        return SlotProgramKey(key.types, key.ops, max(1, len(scene.visible_shapes())))
+        present = {s.index for s in scene.visible_shapes()}
+        used = {b for b in range(n) if present & set(key.types[b::n])}
+        types = tuple(t for i, t in enumerate(key.types) if i % n in used)
+        return SlotProgramKey(types or key.types[:1], key.ops, key.slots)
 
     def _program_for(self, key: SlotProgramKey):
         prog = self.program(key)
@@ -427,6 +441,7 @@ def key_for(scenes: list[Scene]) -> SlotProgramKey:
     return SlotProgramKey(tuple(types), tuple(ops), slots)
 
 
+_PROGRAMS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()   # per GL context
 _DEFAULT: BatchRenderer | None = None
 
 
