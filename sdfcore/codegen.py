@@ -296,6 +296,10 @@ void main() {
     gl_Position = vec4(mix(u_rect.xy, u_rect.zw, c), 0.0, 1.0);
 }
 """
+POLYGON_VERTEX = GLSL_VERSION + """
+uniform vec2 u_polygon[8];   // a convex polygon (NDC), drawn as a triangle fan
+void main() { gl_Position = vec4(u_polygon[gl_VertexID], 0.0, 1.0); }
+"""
 TILES_VERTEX = GLSL_VERSION + """
 in vec2 in_pos;        // corners of screen tiles, normalised device coordinates
 void main() { gl_Position = vec4(in_pos, 0.0, 1.0); }
@@ -343,12 +347,14 @@ def deferred_source(pass_name: str, index: int | None = None, capacity: int = 64
             f"    return {p.fn}({args});\n}}\n\n" + shader_text("deferred.glsl"))
 
 
-def _sphere_rects(camera, centres: np.ndarray, radii: np.ndarray, width: int, height: int):
+def _sphere_rects(camera, centres: np.ndarray, radii: np.ndarray, width: int, height: int,
+                  clip: bool = True):
     """Screen rectangles (NDC x0, y0, x1, y1) holding each sphere's projection, a little padded.
 
     The projection's extent along screen x is bounded by the two planes through the eye that
     contain the screen's y axis and touch the sphere (likewise for y); a sphere reaching behind
-    the eye gets the whole screen.
+    the eye, or to within 4 degrees of the eye's plane, gets the whole screen. Unclipped
+    rectangles may reach far outside the screen (a hull built from them stays conservative).
     """
     f, r, u = camera.basis()
     rel = centres - np.asarray(camera.position, float)
@@ -356,16 +362,19 @@ def _sphere_rects(camera, centres: np.ndarray, radii: np.ndarray, width: int, he
     th = math.tan(math.radians(camera.fov_y) / 2)
     full = z <= radii + 1e-3
     zs = np.where(full, 1.0, z)
-    out = np.empty((len(radii), 4))
-    for axis, a, scale, px in ((0, x, th * width / height, width), (1, y, th, height)):
+    ext = []
+    for a in (x, y):
         dist = np.sqrt(a * a + zs * zs)
         alpha = np.arcsin(np.clip(radii / dist, 0.0, 1.0))
         phi = np.arctan2(a, zs)
-        with np.errstate(over="ignore", invalid="ignore"):
-            lo = np.tan(np.clip(phi - alpha, -1.5, 1.5)) / scale - 4.0 / px
-            hi = np.tan(np.clip(phi + alpha, -1.5, 1.5)) / scale + 4.0 / px
-        out[:, axis] = np.where(full, -1.0, np.clip(lo, -1.0, 1.0))
-        out[:, axis + 2] = np.where(full, 1.0, np.clip(hi, -1.0, 1.0))
+        full |= np.abs(phi) + alpha > 1.5
+        ext.append((phi - alpha, phi + alpha))
+    out = np.empty((len(radii), 4))
+    for axis, (lo, hi), scale, px in ((0, ext[0], th * width / height, width), (1, ext[1], th, height)):
+        lo = np.tan(np.clip(lo, -1.5, 1.5)) / scale - 4.0 / px
+        hi = np.tan(np.clip(hi, -1.5, 1.5)) / scale + 4.0 / px
+        out[:, axis] = np.where(full, -1.0, np.clip(lo, -1.0, 1.0) if clip else lo)
+        out[:, axis + 2] = np.where(full, 1.0, np.clip(hi, -1.0, 1.0) if clip else hi)
     return out
 
 
@@ -375,7 +384,9 @@ def impostor_rects(scene: Scene, width: int, height: int) -> dict[str, np.ndarra
     primary: the shape's padded bounding sphere (deferred.glsl's shapeSphere). shadow: the
     points whose ray toward the light meets that sphere, i.e. the sphere swept away from the
     light to where the ray leaves the scene's bound. ao: the points within AO_REACH of it.
-    A rectangle with x0 >= x1 or y0 >= y1 is off screen and is not drawn.
+    A rectangle with x0 >= x1 or y0 >= y1 is off screen and is not drawn. shadow_polygon: per
+    shape the convex hull (NDC, may reach off screen) of the swept sphere's end rectangles, the
+    shadow pass's tighter outline inside its rectangle.
     """
     shapes = scene.visible_shapes()
     spheres = [s.bounding_sphere() for s in shapes]
@@ -392,10 +403,33 @@ def impostor_rects(scene: Scene, width: int, height: int) -> dict[str, np.ndarra
     oc = centres - np.array([bx, by, bz])
     b = oc @ -toward
     length = -b + np.sqrt(np.maximum(b * b - (oc * oc).sum(1) + br * br, 0.0)) + radii
-    far = _sphere_rects(scene.camera, centres - np.outer(length, toward), radii, width, height)
-    shadow = np.concatenate([np.minimum(primary[:, :2], far[:, :2]),
-                             np.maximum(primary[:, 2:], far[:, 2:])], axis=1)
-    return {"primary": primary, "shadow": shadow, "ao": ao}
+    near = _sphere_rects(scene.camera, centres, radii, width, height, clip=False)
+    far = _sphere_rects(scene.camera, centres - np.outer(length, toward), radii, width, height,
+                        clip=False)
+    shadow = np.clip(np.concatenate([np.minimum(near[:, :2], far[:, :2]),
+                                     np.maximum(near[:, 2:], far[:, 2:])], axis=1), -1.0, 1.0)
+    shadow[(shadow[:, 0] >= shadow[:, 2]) | (shadow[:, 1] >= shadow[:, 3])] = (1, 1, 1, 1)
+    return {"primary": primary, "shadow": shadow, "ao": ao,
+            "shadow_polygon": [_hull(a, b) for a, b in zip(near, far)]}
+
+
+def _hull(a, b) -> np.ndarray:
+    """Convex hull (counter-clockwise, <= 8 points) of two rectangles' corners: it holds the
+    projection of the swept sphere (the hull of its two end spheres' projections) and, for a
+    sweep across the view, a fraction of the pair's bounding rectangle."""
+    pts = sorted({(float(x), float(y)) for r in (a, b) for x in (r[0], r[2]) for y in (r[1], r[3])})
+    if len(pts) < 3:
+        return np.zeros((0, 2))
+
+    def half(points):
+        out = []
+        for p in points:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0:
+                out.pop()
+            out.append(p)
+        return out[:-1]
+    return np.array(half(pts) + half(pts[::-1]))
 
 
 # --- the interpreter: one shader for every scene (the baseline bench/render.py measures) ------

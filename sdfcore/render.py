@@ -221,8 +221,8 @@ class Renderer:
         if key in self._failed:             # do not retry a broken program every frame
             raise ShaderError(self._failed[key])
         if key not in self._programs:
-            vertex = {"sky": codegen.VERTEX_SOURCE, "resolve": codegen.TILES_VERTEX}.get(
-                pass_name, codegen.IMPOSTOR_VERTEX)
+            vertex = {"sky": codegen.VERTEX_SOURCE, "resolve": codegen.TILES_VERTEX,
+                      "shadow": codegen.POLYGON_VERTEX}.get(pass_name, codegen.IMPOSTOR_VERTEX)
             try:
                 prog = self.ctx.program(vertex_shader=vertex, fragment_shader=codegen.deferred_source(
                     pass_name, index, capacity))
@@ -310,6 +310,15 @@ class Renderer:
                     continue
                 prog, vao = programs[(pass_name, s.index)]
                 prog["u_index"].value = i
+                if pass_name == "shadow":   # the swept sphere's hull, inside its rectangle
+                    hull = rects["shadow_polygon"][i]
+                    if len(hull) < 3:
+                        continue
+                    corners = np.zeros((8, 2), np.float32)
+                    corners[:len(hull)] = hull
+                    prog["u_polygon"].write(corners.tobytes())
+                    vao.render(moderngl.TRIANGLE_FAN, vertices=len(hull))
+                    continue
                 prog["u_rect"].value = (x0, y0, x1, y1)
                 vao.render(moderngl.TRIANGLE_STRIP, vertices=4)
 

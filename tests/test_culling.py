@@ -167,9 +167,18 @@ def inside(rect, ndc):
     return held | ~on_screen
 
 
+def in_polygon(poly, pts):
+    """Inside a counter-clockwise convex polygon (edges included)."""
+    ok = np.ones(len(pts), bool)
+    for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+        ok &= (b[0] - a[0]) * (pts[:, 1] - a[1]) - (b[1] - a[1]) * (pts[:, 0] - a[0]) >= -1e-9
+    return ok
+
+
 def test_rectangles_hold_every_point_a_pass_can_shade():
     """Points on each bounding sphere (primary), swept away from the light through the scene's
-    bound (shadow) and within the occlusion reach (ao) project inside the pass's rectangle."""
+    bound (shadow) and within the occlusion reach (ao) project inside the pass's rectangle, and
+    the swept ones inside the shadow pass's polygon."""
     rng = np.random.default_rng(0)
     scene = lattice(3, spacing=2.0)
     scene.camera = Camera(position=(3.0, 2.5, -5.5))            # close: some spheres near the eye
@@ -191,6 +200,9 @@ def test_rectangles_hold_every_point_a_pass_can_shade():
             ndc, z = project(scene.camera, pts, w, h)
             ok = inside(rects[name][i], ndc) | (z <= 0)
             assert ok.all(), (name, i)
+            if name == "shadow":
+                ok = in_polygon(rects["shadow_polygon"][i], ndc) | (np.abs(ndc) > 1).any(1) | (z <= 0)
+                assert ok.all(), ("shadow polygon", i)
 
 
 def test_a_sphere_off_screen_gets_an_empty_rectangle():
