@@ -243,16 +243,17 @@ void main() {
 """)
 
 
-def pack_shapes(scene: Scene) -> np.ndarray:
-    """The uniform block's contents, float32 (n, 36), std140 order."""
+def pack_shapes(scene: Scene, spheres=None) -> np.ndarray:
+    """The uniform block's contents, float32 (n, 36), std140 order (`spheres`: shape_spheres)."""
     shapes = scene.visible_shapes()
+    spheres = spheres or shape_spheres(scene)
     data = np.zeros((max(len(shapes), 1), FLOATS_PER_SHAPE), np.float32)
     for i, s in enumerate(shapes):
         r = s.rotation_matrix()
         inv = np.eye(4)
         inv[:3, :3] = r.T
         inv[:3, 3] = -r.T @ np.asarray(s.position, float)
-        centre, radius = s.bounding_sphere()
+        centre, radius = spheres[i]
         data[i, 0:16] = inv.T.ravel()          # GLSL matrices are column-major
         data[i, 16:28] = s.dims
         data[i, 28:31] = s.rgb
@@ -262,14 +263,20 @@ def pack_shapes(scene: Scene) -> np.ndarray:
     return data
 
 
-def scene_bound(scene: Scene) -> tuple[float, float, float, float]:
+def shape_spheres(scene: Scene) -> list[tuple[np.ndarray, float]]:
+    """Each visible shape's bounding sphere: computed once a frame and passed around."""
+    return [s.bounding_sphere() for s in scene.visible_shapes()]
+
+
+def scene_bound(scene: Scene, spheres=None) -> tuple[float, float, float, float]:
     """A sphere (x, y, z, r) holding every surface the scene can have; r = 0 when unbounded.
 
     Subtracted shapes only remove and are left out; every other shape's bounding sphere is
     included. Smooth blends can bulge past their shapes by k/4, and the hit test reaches a
     little further, so the radius is padded by the largest k plus CULL_MARGIN.
     """
-    spheres = [s.bounding_sphere() for s in scene.visible_shapes() if s.op != Op.SUBTRACT]
+    spheres = [b for s, b in zip(scene.visible_shapes(), spheres or shape_spheres(scene))
+               if s.op != Op.SUBTRACT]
     if not spheres or any(not math.isfinite(r) for _, r in spheres):
         return (0.0, 0.0, 0.0, 0.0)
     lo = np.min([c - r for c, r in spheres], axis=0)
@@ -310,7 +317,7 @@ DEFERRED_MAX_SHAPES = 448       # 448 x 144 bytes fits the 64 KiB uniform block 
 AO_REACH = 0.67                 # deferred.glsl: the last occlusion tap lies 0.62 along the normal
 
 
-def deferred_eligible(scene: Scene) -> bool:
+def deferred_eligible(scene: Scene, spheres=None) -> bool:
     """A scene the deferred path draws exactly: bounded shapes folded by hard unions only.
 
     The first hit of a hard union is the nearest first hit of its shapes, and its distance the
@@ -319,9 +326,11 @@ def deferred_eligible(scene: Scene) -> bool:
     of this path.
     """
     shapes = scene.visible_shapes()
-    return (0 < len(shapes) <= DEFERRED_MAX_SHAPES
-            and all(s.op == Op.UNION and s.blend == 0 and math.isfinite(s.bounding_sphere()[1])
-                    for s in shapes))
+    if not 0 < len(shapes) <= DEFERRED_MAX_SHAPES:
+        return False
+    if not all(s.op == Op.UNION and s.blend == 0 for s in shapes):
+        return False
+    return all(math.isfinite(r) for _, r in spheres or shape_spheres(scene))
 
 
 def deferred_capacity(n: int) -> int:
@@ -378,7 +387,7 @@ def _sphere_rects(camera, centres: np.ndarray, radii: np.ndarray, width: int, he
     return out
 
 
-def impostor_rects(scene: Scene, width: int, height: int) -> dict[str, np.ndarray]:
+def impostor_rects(scene: Scene, width: int, height: int, spheres=None) -> dict[str, np.ndarray]:
     """Per visible shape and deferred pass, the screen rectangle (NDC) its fragments can be in.
 
     primary: the shape's padded bounding sphere (deferred.glsl's shapeSphere). shadow: the
@@ -388,8 +397,7 @@ def impostor_rects(scene: Scene, width: int, height: int) -> dict[str, np.ndarra
     shape the convex hull (NDC, may reach off screen) of the swept sphere's end rectangles, the
     shadow pass's tighter outline inside its rectangle.
     """
-    shapes = scene.visible_shapes()
-    spheres = [s.bounding_sphere() for s in shapes]
+    spheres = spheres or shape_spheres(scene)
     centres = np.array([c for c, _ in spheres], float).reshape(-1, 3)
     radii = np.array([rad for _, rad in spheres], float)
     eps = scene.settings.hit_epsilon
@@ -399,7 +407,7 @@ def impostor_rects(scene: Scene, width: int, height: int) -> dict[str, np.ndarra
     ao = _sphere_rects(scene.camera, centres, radii + AO_REACH, width, height)
     toward = -np.asarray(scene.light.direction, float)
     toward /= np.linalg.norm(toward)
-    bx, by, bz, br = scene_bound(scene)
+    bx, by, bz, br = scene_bound(scene, spheres)
     oc = centres - np.array([bx, by, bz])
     b = oc @ -toward
     length = -b + np.sqrt(np.maximum(b * b - (oc * oc).sum(1) + br * br, 0.0)) + radii

@@ -172,7 +172,7 @@ class Renderer:
                 member.value = value
 
     @staticmethod
-    def uniform_values(scene: Scene, width: int, height: int) -> dict:
+    def uniform_values(scene: Scene, width: int, height: int, spheres=None) -> dict:
         cam, light, st = scene.camera, scene.light, scene.settings
         f, r, u = cam.basis()
         values = {
@@ -185,7 +185,7 @@ class Renderer:
             "u_step_scale": codegen.step_scale(scene), "u_shadows": int(st.shadows),
             "u_ao": int(st.ambient_occlusion), "u_original_look": int(st.original_look),
             "u_sky_bottom": tuple(st.sky_bottom), "u_sky_top": tuple(st.sky_top),
-            "u_bound": codegen.scene_bound(scene),
+            "u_bound": codegen.scene_bound(scene, spheres),
         }
         return values
 
@@ -197,9 +197,10 @@ class Renderer:
         the single-pass shader. Both write the same two outputs (colour; distance, id, hit,
         depth) and honour the framebuffer's scissor (the editor's bands)."""
         failed = None
-        if self.deferred and codegen.deferred_eligible(scene):
+        spheres = codegen.shape_spheres(scene)
+        if self.deferred and codegen.deferred_eligible(scene, spheres):
             try:
-                self._draw_deferred(scene, fbo, width, height)
+                self._draw_deferred(scene, fbo, width, height, spheres)
                 return scene
             except ShaderError as e:
                 failed = str(e)
@@ -252,7 +253,7 @@ class Renderer:
                                 ctx.framebuffer([data], depth))
         return self._gbuffer
 
-    def _draw_deferred(self, scene: Scene, fbo, width: int, height: int) -> None:
+    def _draw_deferred(self, scene: Scene, fbo, width: int, height: int, spheres) -> None:
         import moderngl
         ctx = self.ctx
         shapes = scene.visible_shapes()
@@ -263,7 +264,7 @@ class Renderer:
         g = self._targets(width, height)
         samplers = {"u_gnormal": g.normal, "u_gdata": g.data, "u_galbedo": g.albedo,
                     "u_shadow": g.shadow, "u_ao0": g.ao0, "u_ao1": g.ao1}
-        values = self.uniform_values(scene, width, height)
+        values = self.uniform_values(scene, width, height, spheres)
         for prog in [p for p, _ in programs.values()] + [resolve, sky[0]]:
             self.set_uniforms(prog, scene, width, height, values)
             if prog.get("Shapes", None) is not None:
@@ -276,7 +277,7 @@ class Renderer:
         fbo.viewport = (0, 0, width, height)
         sky[1].render(vertices=3)                   # the whole band; shapes' tiles follow
 
-        rects = codegen.impostor_rects(scene, width, height)
+        rects = codegen.impostor_rects(scene, width, height, spheres)
         tiles = codegen.covered_tiles(rects["primary"], width, height)
         x, y, w, h = fbo.scissor
         band = _intersect((x, y, w, h), (0, 0, width, height))
@@ -290,7 +291,7 @@ class Renderer:
         if not tiles.any() or band[2] <= 0 or band[3] <= 0:
             return
         packed = np.zeros((capacity, codegen.FLOATS_PER_SHAPE), np.float32)
-        packed[:len(shapes)] = codegen.pack_shapes(scene)[:len(shapes)]
+        packed[:len(shapes)] = codegen.pack_shapes(scene, spheres)[:len(shapes)]
         ubo = ctx.buffer(packed.tobytes())
         ubo.bind_to_uniform_block(0)
         st = scene.settings
