@@ -152,7 +152,7 @@ def test_scene_bounding_sphere_changes_no_pixel(gl_ctx, monkeypatch):
                    Shape.of(0, slots={"a": 0.5, "b": 3.0}, op=Op.SUBTRACT),
                    Shape.of(6, position=(0, 2.5, 0), blend=0.5)])
     bounded = Renderer(gl_ctx).render(scene, 200, 150)
-    monkeypatch.setattr(codegen, "scene_bound", lambda s: (0.0, 0.0, 0.0, 0.0))
+    monkeypatch.setattr(codegen, "scene_bound", lambda s, spheres=None: (0.0, 0.0, 0.0, 0.0))
     unbounded = Renderer(gl_ctx).render(scene, 200, 150)
     assert bounded.mask.sum() > 1500
     assert (bounded.mask != unbounded.mask).sum() <= 2
