@@ -17,7 +17,7 @@ from .grid import make_grid
 from .writers import (check_destination, mesh_format, ply_point_cloud_bytes, to_trimesh,
                       write_mesh, write_npy)
 
-BLOCK = 16            # cells per marching-cubes block (bench/mesh.py measured 8, 16, 32)
+BLOCK = 16            # cells per culling block (bench/mesh.py measured 8, 16, 32)
 QUALITY_SAMPLES = 20_000
 
 
@@ -34,6 +34,14 @@ def _sub(progress, a, b):
     return lambda f, msg="": progress(a + (b - a) * f, msg)
 
 
+def _cpu(times, stage):
+    """Process time of `stage`, since the previous stage ended."""
+    now = time.process_time()
+    cpu = times["cpu"]
+    cpu[stage] = now - cpu.get("last", cpu["start"])
+    cpu["last"] = now
+
+
 def _decimate(vertices, faces, budget: int):
     import fast_simplification
     v, f = fast_simplification.simplify(np.ascontiguousarray(vertices, np.float64),
@@ -44,7 +52,7 @@ def _decimate(vertices, faces, budget: int):
 
 def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=False,
           bounds=None, measure=True, progress=None, cancel=None, block=BLOCK, cull=True,
-          threads=1, samples=QUALITY_SAMPLES):
+          threads=1, samples=QUALITY_SAMPLES, prune=True):
     """(trimesh mesh, report dict). The steps and their timings are in the report; with
     measure=False the report has counts and timings only (no topology, no distances)."""
     t_import = time.perf_counter()
@@ -57,21 +65,23 @@ def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=Fa
     field = SceneField(scene)
     times = {"startup": time.perf_counter() - t_import}
     t_start = time.perf_counter()
+    times["cpu"] = {"start": time.process_time()}
     try:
         return _build(field, scene, resolution, voxel, triangles, sharp, bounds, measure,
-                      progress, cancel, block, cull, threads, samples, t_start, times)
+                      progress, cancel, block, cull, threads, samples, t_start, times, prune)
     finally:
         field.close()
 
 
 def _build(field, scene, resolution, voxel, triangles, sharp, bounds, measure, progress, cancel,
-           block, cull, threads, samples, t_start, times):
+           block, cull, threads, samples, t_start, times, prune=True):
     grid = make_grid(scene, resolution=resolution, voxel=voxel, bounds=bounds, block=block)
     _stage(progress, cancel, 0.0, "narrow band")
     with torch_threads(threads):
         t = time.perf_counter()
-        band = build_band(field, grid, _sub(progress, 0.0, 0.45), cancel, cull)
+        band = build_band(field, grid, _sub(progress, 0.0, 0.45), cancel, cull, prune)
         times["band"] = time.perf_counter() - t
+        _cpu(times, "band")
         _stage(progress, cancel, 0.45, "dual contouring" if sharp else "marching cubes")
         t = time.perf_counter()
         if sharp:
@@ -81,6 +91,7 @@ def _build(field, scene, resolution, voxel, triangles, sharp, bounds, measure, p
             from .extract import marching_cubes_band
             vertices, faces = marching_cubes_band(band, _sub(progress, 0.45, 0.6), cancel)
         times["extract"] = time.perf_counter() - t
+        _cpu(times, "extract")
         if len(faces) == 0:
             raise SceneError("the scene has no surface inside the bounds "
                              f"{np.round(grid.lo, 4).tolist()} - {np.round(grid.hi, 4).tolist()}")
@@ -95,6 +106,7 @@ def _build(field, scene, resolution, voxel, triangles, sharp, bounds, measure, p
             t = time.perf_counter()
             truth = quality.true_surface(field, band.voxels, grid, samples)
             times["truth"] = time.perf_counter() - t
+            _cpu(times, "truth")
         if triangles is not None and len(faces) > int(triangles):
             before = None
             if measure:
@@ -105,6 +117,7 @@ def _build(field, scene, resolution, voxel, triangles, sharp, bounds, measure, p
             n_before = len(faces)
             vertices, faces = _decimate(vertices, faces, int(triangles))
             times["decimate"] = time.perf_counter() - t
+            _cpu(times, "decimate")
             report["decimation"] = {"budget": int(triangles), "triangles_before": int(n_before)}
             if before:
                 report["decimation"]["before"] = before
@@ -115,21 +128,28 @@ def _build(field, scene, resolution, voxel, triangles, sharp, bounds, measure, p
         normals = grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-12)
         mesh = to_trimesh(vertices, faces, normals, colours)
         times["attributes"] = time.perf_counter() - t
+        _cpu(times, "attributes")
         report.update(vertices=int(len(vertices)), triangles=int(len(faces)))
         if measure:
             t = time.perf_counter()
             report.update(quality.topology(vertices, faces))
             times["topology"] = time.perf_counter() - t
+            _cpu(times, "topology")
             _stage(progress, cancel, 0.85, "measuring against the SDF")
             t = time.perf_counter()
             report.update(quality.measure(field, vertices, faces, truth, grid.voxel, samples))
             times["quality"] = time.perf_counter() - t
+            _cpu(times, "quality")
             if "before" in report.get("decimation", {}):
                 b = report["decimation"]["before"]
                 report["decimation"]["cost_hausdorff"] = report["hausdorff"] - b["hausdorff"]
                 report["decimation"]["cost_chamfer_l1"] = report["chamfer_l1"] - b["chamfer_l1"]
     times["total"] = time.perf_counter() - t_start
+    cpu = times.pop("cpu")
+    cpu.pop("start")
+    cpu.pop("last", None)
     report["time_s"] = times
+    report["cpu_s"] = cpu            # process time per stage (all threads): on a shared machine
     return mesh, report
 
 

@@ -40,6 +40,7 @@ _VOXEL_CORNERS = np.array([[9 * (v[0] + c[0]) + 3 * (v[1] + c[1]) + v[2] + c[2]
                             for c in CORNERS] for v in _CHILDREN])
 _VOXEL_EVEN = np.array([9 * 2 * v[0] + 3 * 2 * v[1] + 2 * v[2] for v in _CHILDREN])
 _PAGE_LOCAL = np.array([(i, j, k) for i in range(4) for j in range(4) for k in range(4)])
+_PAGE_LOCAL_AXIS = [np.ascontiguousarray(_PAGE_LOCAL[:, axis]) for axis in range(3)]
 _TWO_BALLS = math.sqrt(5) / 2
 _ONE_BALL = math.sqrt(3)
 
@@ -50,6 +51,7 @@ class Band:
     voxels: np.ndarray         # (N, 3) int32: voxels whose corner signs differ (the surface's)
     corners: np.ndarray        # (N, 8) int64: their corners' rows in `values` (corner x+2y+4z)
     values: np.ndarray         # (P,) float32: every evaluated sample, exact near the surface
+    case: np.ndarray           # (N,) uint8: bit c set where corner c is inside (value < 0)
     samples: int               # field evaluations spent (all levels)
     mean_shapes: float         # shapes per evaluation after culling
 
@@ -161,12 +163,16 @@ def build_band(field: SceneField, grid: Grid, progress=None, cancel=None, cull: 
         need &= np.isnan(values)
         todo = np.flatnonzero(need)
         page, local = todo // 64, todo % 64
-        pts = ((pages_xyz[page] * 4 + _PAGE_LOCAL[local]) * h + grid.lo).astype(np.float32)
+        pts = np.empty((len(todo), 3), np.float32)
+        for axis in range(3):          # one axis at a time: 1-D gathers are the fast ones
+            coord = page_base[axis][page] + _PAGE_LOCAL_AXIS[axis][local]
+            pts[:, axis] = coord * h + grid.lo[axis]
         values[todo] = field.distance_planned(pts, page_owner[page], plan)
         return len(todo)
 
     pages_xyz = np.stack([pages // stride[0], pages // stride[1] % pages_per_axis[1],
                           pages % pages_per_axis[2]], 1)
+    page_base = [np.ascontiguousarray(pages_xyz[:, axis] * 4) for axis in range(3)]
     # a page lies inside one block (4 divides the block size): the block's plan covers it
     page_owner = _linear(np.minimum(pages_xyz * 4 // b, nb - 1), block_stride)
     report(0.5, f"band: {len(corner)} cells of 2 voxels")
@@ -191,14 +197,14 @@ def build_band(field: SceneField, grid: Grid, progress=None, cancel=None, cull: 
     report(0.9, "band: voxel corners")
     case = np.packbits(values[voxel_rows] < 0, axis=1, bitorder="little")[:, 0]
     crossing = (case != 0) & (case != 255)
-    voxel_rows = voxel_rows[crossing]
+    voxel_rows, case = voxel_rows[crossing], case[crossing]
     voxels = (corner[cell[crossing]] + _CHILDREN[vox[crossing]]).astype(np.int32)
     # compact: keep only the evaluated samples
     done = ~np.isnan(values)
     compact = np.cumsum(done) - 1
     report(1.0, f"band: {len(voxels)} surface voxels, {samples} samples")
     return Band(grid=grid, voxels=voxels, corners=compact[voxel_rows], values=values[done],
-                samples=int(samples),
+                case=case, samples=int(samples),
                 mean_shapes=(field.shape_evals - shape_evals) / max(samples, 1))
 
 
@@ -213,4 +219,5 @@ def band_from_samples(grid: Grid, values: np.ndarray) -> Band:
     case = np.packbits(values.reshape(-1)[corners] < 0, axis=1, bitorder="little")[:, 0]
     crossing = (case != 0) & (case != 255)
     return Band(grid=grid, voxels=voxels[crossing].astype(np.int32), corners=corners[crossing],
-                values=values.reshape(-1), samples=int(values.size), mean_shapes=0.0)
+                values=values.reshape(-1), case=case[crossing], samples=int(values.size),
+                mean_shapes=0.0)

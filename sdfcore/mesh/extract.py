@@ -42,13 +42,12 @@ def marching_cubes_band(band: Band, progress=None, cancel=None):
         return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
     n = len(band.voxels)
     corner_rows = band.corners.reshape(-1)
-    vals = band.values[band.corners]                               # (N, 8)
-    inside = vals < 0
-    case = np.packbits(inside, axis=1, bitorder="little")[:, 0].astype(np.int64)
+    case = band.case.astype(np.int64)
     row = case * 64
     amb = np.flatnonzero(tb.ambiguous[case])
     if len(amb):
-        row[amb] += face_bits(vals[amb], inside[amb])
+        vals = band.values[band.corners[amb]]
+        row[amb] += face_bits(vals, vals < 0)
     check(cancel)
     if progress:
         progress(0.3, f"marching cubes: {n} voxels")

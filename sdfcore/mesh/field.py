@@ -17,6 +17,14 @@ gets ``2 max k + sum(k) / 4`` added. T is chosen by the caller (the band test's 
 voxels), so the narrow band and marching cubes see exact distances near the surface.
 A primitive's distance is never below the distance to its bounding box for exact primitives;
 for bound primitives it may be smaller, but it is still positive outside the box, so signs hold.
+
+Shapes with exact distances are also tested at the box's centre, alone: farther than T + the
+box's half-diagonal outside is "far" as above; as far inside (hard shapes only), an intersect
+with it changes nothing (max(c(acc), -T) = c(acc)) and is left out, a subtract of it makes
+everything > T (start again empty), and a union with it makes the accumulator < -T everywhere
+("full"), after which a union changes nothing and an intersect with shape j leaves c(d_j), i.e.
+shape j alone as a union. Folds that would need the complement of a shape are not reduced.
+(The README scene: boxes inside the sphere drop it; 3.3 -> 3.0 shapes per sample.)
 """
 from __future__ import annotations
 
@@ -132,10 +140,15 @@ class SceneField:
         """
         if len(self.shapes) == 1:
             return self.attributes(points, precise=False)
-        cell = np.clip(np.floor((points - origin) / block).astype(np.int64), 0, (1 << 20) - 1)
-        keys, owner = np.unique((cell[:, 0] << 40) | (cell[:, 1] << 20) | cell[:, 2],
-                                return_inverse=True)
-        boxes = np.stack([keys >> 40, (keys >> 20) & 0xFFFFF, keys & 0xFFFFF], 1)
+        cell = np.maximum(np.floor((points - origin) / block).astype(np.int64), 0)
+        dims = cell.max(0) + 1
+        linear = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
+        present = np.zeros(int(np.prod(dims)), bool)        # a flag per box: no sorting
+        present[linear] = True
+        keys = np.flatnonzero(present)
+        box_of = np.cumsum(present) - 1
+        owner = box_of[linear]
+        boxes = np.stack([keys // (dims[1] * dims[2]), keys // dims[2] % dims[1], keys % dims[2]], 1)
         lo = origin + boxes * block
         plan = self.plan(lo, lo + block, reach)
         d, c, g = np.empty(len(points)), np.empty((len(points), 3)), np.empty((len(points), 3))
