@@ -1,4 +1,5 @@
 """Dataset generator: determinism, shards, resume, the CSV's meaning, options, errors."""
+import dataclasses
 import hashlib
 import json
 from pathlib import Path
@@ -222,7 +223,7 @@ def test_type_block_programs_draw_what_the_one_program_draws(renderer):
     assert len(keys) > 1 and any(len(k.types) < len(key.types) for k in keys)
     for sc in scenes:                       # every type of the image is in its program
         assert {s.index for s in sc.shapes} <= set(blocked.scene_key(key, sc).types)
-    one = BatchRenderer(renderer, blocks=1).render(scenes, *RES, key)[0]
+    one = blocked.render(scenes, *RES, dataclasses.replace(key, blocks=1))[0]
     assert np.array_equal(blocked.render(scenes, *RES, key)[0], one)
 
 

@@ -96,9 +96,12 @@ def slot_fragment_source(types, ops, slots) -> str:
 
 @dataclass(frozen=True)
 class SlotProgramKey:
+    """A family of slot programs: its types, operations and slots; with blocks > 1 each image
+    is drawn by the program of only the type blocks it uses (BatchRenderer.scene_key)."""
     types: tuple[int, ...]
     ops: tuple[int, ...]
     slots: int
+    blocks: int = 1
 
 
 def pack_slots(scene: Scene, key: SlotProgramKey) -> np.ndarray:
@@ -130,14 +133,13 @@ def atlas_grid(width: int, height: int) -> tuple[int, int]:
 class BatchRenderer:
     """Renders lists of scenes into (B, H, W, 3) uint8 arrays through tile atlases."""
 
-    def __init__(self, renderer=None, scissor: bool = True, blocks: int = TYPE_BLOCKS):
+    def __init__(self, renderer=None, scissor: bool = True):
         from ..render import default_renderer
         self.scissor = scissor          # False shades whole tiles (same pixels, slower)
-        self.blocks = blocks            # 1: one program of all the family's types per image
         self.renderer = renderer or default_renderer()
         self.ctx = self.renderer.ctx
         # programs are shared by every BatchRenderer on this context (they cost a compile each)
-        self._programs: dict[SlotProgramKey, object] = _PROGRAMS.setdefault(self.ctx, {})
+        self._programs: dict[tuple, object] = _PROGRAMS.setdefault(self.ctx, {})
         self._atlas: dict[tuple, tuple] = {}
         self._skies: dict[tuple, np.ndarray] = {}
         self.compiles = 0
@@ -145,7 +147,7 @@ class BatchRenderer:
         self._align = max(16, int(align))
 
     def program(self, key: SlotProgramKey):
-        prog = self._programs.get(key)
+        prog = self._programs.get(_key_tuple(key))
         if prog is None:
             from ..render import ShaderError
             try:
@@ -153,7 +155,7 @@ class BatchRenderer:
                                         fragment_shader=slot_fragment_source(*_key_tuple(key)))
             except Exception as e:  # the driver's log is the useful part
                 raise ShaderError(str(e)) from e
-            self._programs[key] = prog
+            self._programs[_key_tuple(key)] = prog
             self.compiles += 1
         return prog
 
@@ -198,14 +200,14 @@ class BatchRenderer:
 
         llvmpipe evaluates every type a program holds at every step, so a program of only the
         types an image needs is faster, but one per type set would compile thousands. The
-        family's types are dealt into `blocks` fixed blocks; an image gets the union of the
+        family's types are dealt into `key.blocks` fixed blocks; an image gets the union of the
         blocks holding its types (at most 2^blocks - 1 programs; 1-4 of 17 types: 20% less
         render time). The choice depends on the scene alone, so an image always comes from the
         same program; and the programs compute the same numbers (same code per type, same fold).
         """
-        n = max(1, min(self.blocks, len(key.types) // MIN_BLOCK))
+        n = max(1, min(key.blocks, len(key.types) // MIN_BLOCK))
         if n == 1:
-            return key
+            return SlotProgramKey(key.types, key.ops, key.slots)
         present = {s.index for s in scene.visible_shapes()}
         used = {b for b in range(n) if present & set(key.types[b::n])}
         types = tuple(t for i, t in enumerate(key.types) if i % n in used)

@@ -284,10 +284,10 @@ def _save(out: Path, k: int, image, ids, level: int) -> None:
 
 
 def program_key(options: DatasetOptions):
-    """One slot program for the whole dataset: every image comes from the same shader."""
-    from .batch_render import SlotProgramKey
+    """The dataset's slot-program family: every image comes from the same programs."""
+    from .batch_render import TYPE_BLOCKS, SlotProgramKey
     ops = tuple(sorted(set(options.operations) | {0}))
-    return SlotProgramKey(tuple(options.shapes), ops, options.max_shapes)
+    return SlotProgramKey(tuple(options.shapes), ops, options.max_shapes, TYPE_BLOCKS)
 
 
 def include_camera(options: DatasetOptions) -> bool:
