@@ -182,9 +182,9 @@ class Viewport:
         # a frame of a new structure includes the shader compile: do not learn from it
         if self.pixel_cost is not None and seconds > 2 * self.predict(pixels) + 0.05:
             return
-        compiles = getattr(self.renderer, "compiles", 0)
-        if compiles != getattr(self, "_compiles_seen", 0):      # nor from one that compiled
-            self._compiles_seen = compiles
+        setups = getattr(self.renderer, "compiles", 0) + getattr(self.renderer, "allocations", 0)
+        if setups != getattr(self, "_setups_seen", 0):  # nor from one that compiled or allocated
+            self._setups_seen = setups
             return
         if pixels < self.SMALL:
             fixed = max(seconds - (self.pixel_cost or 0.0) * pixels, 0.0)

@@ -97,6 +97,7 @@ class Renderer:
         self.deferred = deferred_default() if deferred is None else deferred
         self._gbuffer: GBuffer | None = None
         self._failed: dict[str, str] = {}       # deferred programs that did not compile
+        self.allocations = 0    # G-buffer (re)allocations: like compiles, a frame's one-off cost
         self._programs: dict[str, object] = {}
         self._good_key: str | None = None
         self._good_scene: Scene | None = None
@@ -243,6 +244,7 @@ class Renderer:
             width, height = max(width, g.size[0]), max(height, g.size[1])
             g.release()
         ctx, size = self.ctx, (width, height)
+        self.allocations += 1
         normal, data, albedo = (ctx.texture(size, 4, dtype="f4") for _ in range(3))
         depth = ctx.depth_renderbuffer(size)
         shadow, ao1 = ctx.texture(size, 1, dtype="f4"), ctx.texture(size, 1, dtype="f4")
