@@ -70,6 +70,18 @@ def test_deferred_draws_the_single_pass_picture(gl_ctx, make, shading):
     assert (diff[~single.mask & ~deferred.mask] == 0).all()        # the sky is the sky
 
 
+def test_deferred_pixels_repeat_and_ids_count_visible_shapes(gl_ctx):
+    scene = overlapping()
+    scene.shapes[1].visible = False
+    r = Renderer(gl_ctx, deferred=True)
+    a, b = r.render(scene, 120, 80), r.render(scene, 120, 80)
+    assert np.array_equal(a.colour, b.colour) and np.array_equal(a.depth, b.depth)
+    single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, 120, 80)
+    both = a.mask & single.mask
+    assert set(np.unique(a.shape_id)) == set(np.unique(single.shape_id))
+    assert (a.shape_id != single.shape_id)[both].sum() <= 2
+
+
 def test_lighting_switches_reach_the_deferred_picture(gl_ctx):
     scene = Scene([Shape.of(13, slots={"a": 1.0}, position=(0, 1.2, 0)),
                    Shape.of(0, slots={"a": 3.0, "b": 0.2}, position=(0, -0.2, 0))])
