@@ -260,11 +260,12 @@ class SceneField:
             return Plan(np.zeros(len(box_lo), np.int64), [self.full_fold])
         reach = np.broadcast_to(np.asarray(reach, float), (len(box_lo),))
         state = np.where(self.near_shapes(box_lo, box_hi, reach), 0, 1).astype(np.int8)
-        if self._exact:
-            half = np.linalg.norm(box_hi - box_lo, axis=1) / 2
+        half = np.linalg.norm(box_hi - box_lo, axis=1) / 2
+        # centre tests pay only where the smooth slack leaves them a chance (not for blend32)
+        if self._exact and self.slack < float(np.max(half + reach)):
             sides = self.shape_sides((box_lo + box_hi) / 2, half + reach + self.slack)
             state = np.where(state == 0, sides, state)
-        self.centre_evals += len(box_lo) * len(self._exact)
+            self.centre_evals += len(box_lo) * len(self._exact)
         keys, group_of_box = np.unique(state, axis=0, return_inverse=True)
         folds = [self.reduced_fold(k) for k in keys]
         folds = [self.full_fold if f is None else f for f in folds]
