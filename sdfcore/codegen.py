@@ -326,8 +326,8 @@ def deferred_eligible(scene: Scene, spheres=None) -> bool:
     of this path.
     """
     shapes = scene.visible_shapes()
-    if not 0 < len(shapes) <= DEFERRED_MAX_SHAPES:
-        return False
+    if len(shapes) > DEFERRED_MAX_SHAPES:
+        return False                # (no shapes: the deferred sky pass alone, the cheapest frame)
     if not all(s.op == Op.UNION and s.blend == 0 for s in shapes):
         return False
     return all(math.isfinite(r) for _, r in spheres or shape_spheres(scene))

@@ -110,14 +110,18 @@ def test_scenes_the_deferred_path_cannot_draw_exactly_take_the_single_pass(gl_ct
     assert np.array_equal(single.colour, default.colour)
 
 
-def test_eligibility_ignores_hidden_shapes_and_needs_a_shape():
+def test_eligibility_ignores_hidden_shapes(gl_ctx):
     scene = overlapping()
     assert codegen.deferred_eligible(scene)
     scene.shapes[2].blend = 0.5
     assert not codegen.deferred_eligible(scene)
     scene.shapes[2].visible = False
     assert codegen.deferred_eligible(scene)
-    assert not codegen.deferred_eligible(Scene([]))
+    empty = Scene([])
+    assert codegen.deferred_eligible(empty)                 # the sky pass alone
+    sky = Renderer(gl_ctx, deferred=True).render(empty, 40, 30)
+    assert np.array_equal(sky.colour, Renderer(gl_ctx, deferred=False).render(empty, 40, 30).colour)
+    assert not sky.mask.any()
 
 
 def test_a_drag_uploads_uniforms_and_compiles_nothing(gl_ctx):
