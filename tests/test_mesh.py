@@ -121,11 +121,13 @@ def test_culling_is_exact_near_the_surface():
     culled = build_band(field, grid, cull=True)
     full = build_band(field, grid, cull=False)
     np.testing.assert_array_equal(culled.voxels, full.voxels)
-    np.testing.assert_array_equal(culled.corners, full.corners)
-    near = np.abs(full.values) < 2 * grid.voxel
+    assert len(culled.values) == len(full.values)       # the same samples were evaluated
+    ours, theirs = culled.values[culled.corners], full.values[full.corners]
+    near = np.abs(theirs) < 2 * grid.voxel
     assert near.sum() > 1000
-    np.testing.assert_array_equal(culled.values[near], full.values[near])
-    assert np.array_equal(culled.values < 0, full.values < 0)
+    np.testing.assert_array_equal(ours[near], theirs[near])
+    assert np.array_equal(ours < 0, theirs < 0)
+    assert np.array_equal(np.sort(culled.values < 0), np.sort(full.values < 0))
     assert culled.mean_shapes < len(scene.shapes)       # it did leave shapes out
     assert full.mean_shapes == len(scene.shapes)
 

@@ -141,9 +141,17 @@ def build_band(field: SceneField, grid: Grid, progress=None, cancel=None, cull: 
     for c in _CHILDREN:
         touched[_linear(page_of + c * up, stride)] = True
     pages = np.flatnonzero(touched)
-    page_table = np.full(len(touched), -1, np.int64)
-    page_table[pages] = np.arange(len(pages))
     del touched
+    pages_xyz = np.stack([pages // stride[0], pages // stride[1] % pages_per_axis[1],
+                          pages % pages_per_axis[2]], 1)
+    # a page lies inside one block (4 divides the block size), whose fold is exact in it; pages
+    # are numbered fold by fold, so the samples of one fold are one run of rows
+    page_fold = plan.group_of_box[_linear(np.minimum(pages_xyz * 4 // b, nb - 1), block_stride)]
+    order = np.argsort(page_fold, kind="stable")
+    pages, pages_xyz, page_fold = pages[order], pages_xyz[order], page_fold[order]
+    page_table = np.full(int(np.prod(pages_per_axis)), -1, np.int64)
+    page_table[pages] = np.arange(len(pages))
+    fold_start = np.searchsorted(page_fold, np.arange(len(plan.folds) + 1)) * 64
     # sample rows of each kept cell's lattice (M, 27), built per axis and broadcast
     page_part, local_part = [], []
     for axis in range(3):
@@ -167,14 +175,14 @@ def build_band(field: SceneField, grid: Grid, progress=None, cancel=None, cull: 
         for axis in range(3):          # one axis at a time: 1-D gathers are the fast ones
             coord = page_base[axis][page] + _PAGE_LOCAL_AXIS[axis][local]
             pts[:, axis] = coord * h + grid.lo[axis]
-        values[todo] = field.distance_planned(pts, page_owner[page], plan)
+        cut = np.searchsorted(todo, fold_start)
+        for g, fold in enumerate(plan.folds):
+            if cut[g + 1] > cut[g]:
+                run = slice(cut[g], cut[g + 1])
+                values[todo[run]] = field.distance_fold(pts[run], fold)
         return len(todo)
 
-    pages_xyz = np.stack([pages // stride[0], pages // stride[1] % pages_per_axis[1],
-                          pages % pages_per_axis[2]], 1)
     page_base = [np.ascontiguousarray(pages_xyz[:, axis] * 4) for axis in range(3)]
-    # a page lies inside one block (4 divides the block size): the block's plan covers it
-    page_owner = _linear(np.minimum(pages_xyz * 4 // b, nb - 1), block_stride)
     report(0.5, f"band: {len(corner)} cells of 2 voxels")
     if prune:
         samples += evaluate(rows[:, _EVEN])

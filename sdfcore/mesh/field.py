@@ -302,6 +302,13 @@ class SceneField:
             out[sel] = self._run(self.subset(kept), points[sel])
         return out
 
+    def distance_fold(self, points: np.ndarray, fold) -> np.ndarray:
+        """Distances at points (N, 3) through one reduced fold (see ``plan``)."""
+        self.shape_evals += len(fold) * len(points)
+        if not fold:
+            return np.full(len(points), EMPTY, np.float32)
+        return self._run(self.subset(fold), points)
+
     def distance_in_boxes(self, points, owner, box_lo, box_hi, reach, cull: bool = True):
         return self.distance_planned(points, owner, self.plan(box_lo, box_hi, reach, cull))
 
