@@ -96,11 +96,14 @@ void main() {
     if (!hit) discard;
     vec3 p = ro + rd * t;
     float h = 5e-4 * max(1.0, t);
-    // raymarch.glsl's four tetrahedral taps, in its order
-    vec3 n = normalize(vec3(1.0, -1.0, -1.0) * mapD(p + vec3(1.0, -1.0, -1.0) * h)
-                       + vec3(-1.0, -1.0, 1.0) * mapD(p + vec3(-1.0, -1.0, 1.0) * h)
-                       + vec3(-1.0, 1.0, -1.0) * mapD(p + vec3(-1.0, 1.0, -1.0) * h)
-                       + vec3(1.0, 1.0, 1.0) * mapD(p + vec3(1.0, 1.0, 1.0) * h));
+    // raymarch.glsl's four tetrahedral taps, written as it writes them
+    vec3 nsum = vec3(0.0);
+    for (int k = 0; k < 4; k++) {
+        vec3 tap = vec3(((k + 1) & 2) == 0 ? 1.0 : -1.0, (k & 2) == 0 ? -1.0 : 1.0,
+                        (k == 1 || k == 3) ? 1.0 : -1.0);
+        nsum += tap * mapD(p + tap * h);
+    }
+    vec3 n = normalize(nsum);
     gl_FragDepth = t / u_max_dist;
     f_normal = vec4(n, 0.0);
     f_data = vec4(t, float(u_index), 1.0, t * dot(rd, u_cam_fwd));
@@ -164,8 +167,11 @@ void main() {
     vec4 b = shapeSphere();
     // farther away the shape is farther than every tap's own surface: it cannot be the minimum
     if (length(p - b.xyz) > b.w + AO_REACH) discard;
-    f_ao0 = vec4(mapD(p + n * 0.02), mapD(p + n * 0.17), mapD(p + n * 0.32), mapD(p + n * 0.47));
-    f_ao1 = vec4(mapD(p + n * 0.62), 0.0, 0.0, 0.0);
+    float d[5];
+    for (int k = 0; k < 5; k++)     // raymarch.glsl's taps, written as it writes them
+        d[k] = mapD(p + n * (0.02 + 0.15 * float(k)));
+    f_ao0 = vec4(d[0], d[1], d[2], d[3]);
+    f_ao1 = vec4(d[4], 0.0, 0.0, 0.0);
 }
 #endif
 
