@@ -390,9 +390,10 @@ def _sphere_rects(camera, centres: np.ndarray, radii: np.ndarray, width: int, he
 def impostor_rects(scene: Scene, width: int, height: int, spheres=None) -> dict[str, np.ndarray]:
     """Per visible shape and deferred pass, the screen rectangle (NDC) its fragments can be in.
 
-    primary: the shape's padded bounding sphere (deferred.glsl's shapeSphere). shadow: the
+    primary: the shape's padded bounding sphere (deferred.glsl's shapeSphere) and padded world
+    box. shadow: the
     points whose ray toward the light meets that sphere, i.e. the sphere swept away from the
-    light to where the ray leaves the scene's bound. ao: the points within AO_REACH of it.
+    light to where the ray leaves the scene's bound. ao: the points within AO_REACH of both.
     A rectangle with x0 >= x1 or y0 >= y1 is off screen and is not drawn. shadow_polygon: per
     shape the convex hull (NDC, may reach off screen) of the swept sphere's end rectangles, the
     shadow pass's tighter outline inside its rectangle.
@@ -403,8 +404,15 @@ def impostor_rects(scene: Scene, width: int, height: int, spheres=None) -> dict[
     eps = scene.settings.hit_epsilon
     reach = np.linalg.norm(centres - np.asarray(scene.camera.position, float), axis=1) + radii
     radii = radii + 0.05 + 2.0 * eps * np.maximum(1.0, reach)
-    primary = _sphere_rects(scene.camera, centres, radii, width, height)
-    ao = _sphere_rects(scene.camera, centres, radii + AO_REACH, width, height)
+    pad = (radii - np.array([rad for _, rad in spheres], float))[:, None]
+    boxes = [s.world_bounds() for s in scene.visible_shapes()]
+    lo = np.array([b[0] for b in boxes], float).reshape(-1, 3) - pad
+    hi = np.array([b[1] for b in boxes], float).reshape(-1, 3) + pad
+    # the sphere's rectangle and the world box's, whichever is tighter along each side
+    primary = _intersect_rects(_sphere_rects(scene.camera, centres, radii, width, height),
+                               _box_rects(scene.camera, lo, hi, width, height))
+    ao = _intersect_rects(_sphere_rects(scene.camera, centres, radii + AO_REACH, width, height),
+                          _box_rects(scene.camera, lo - AO_REACH, hi + AO_REACH, width, height))
     toward = -np.asarray(scene.light.direction, float)
     toward /= np.linalg.norm(toward)
     bx, by, bz, br = scene_bound(scene, spheres)
@@ -419,6 +427,29 @@ def impostor_rects(scene: Scene, width: int, height: int, spheres=None) -> dict[
     shadow[(shadow[:, 0] >= shadow[:, 2]) | (shadow[:, 1] >= shadow[:, 3])] = (1, 1, 1, 1)
     return {"primary": primary, "shadow": shadow, "ao": ao,
             "shadow_polygon": [_hull(a, b) for a, b in zip(near, far)]}
+
+
+def _box_rects(camera, lo: np.ndarray, hi: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Screen rectangles (NDC, clipped, padded) of world boxes: their corners' projections'
+    bounds, or the whole screen for a box reaching behind the eye."""
+    f, r, u = camera.basis()
+    corners = np.stack([np.where(np.array(bits, bool), hi, lo)
+                        for bits in np.ndindex(2, 2, 2)], axis=1)          # (n, 8, 3)
+    rel = corners - np.asarray(camera.position, float)
+    z = rel @ f
+    th = math.tan(math.radians(camera.fov_y) / 2)
+    full = (z <= 1e-3).any(axis=1)
+    zs = np.where(z <= 1e-3, 1.0, z)
+    x = (rel @ r) / (zs * th * width / height)
+    y = (rel @ u) / (zs * th)
+    out = np.stack([x.min(1) - 4.0 / width, y.min(1) - 4.0 / height,
+                    x.max(1) + 4.0 / width, y.max(1) + 4.0 / height], axis=1)
+    out[full] = (-1.0, -1.0, 1.0, 1.0)
+    return np.clip(out, -1.0, 1.0)
+
+
+def _intersect_rects(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.concatenate([np.maximum(a[:, :2], b[:, :2]), np.minimum(a[:, 2:], b[:, 2:])], axis=1)
 
 
 def _hull(a, b) -> np.ndarray:

@@ -192,9 +192,10 @@ def in_polygon(poly, pts):
 
 
 def test_rectangles_hold_every_point_a_pass_can_shade():
-    """Points on each bounding sphere (primary), swept away from the light through the scene's
-    bound (shadow) and within the occlusion reach (ao) project inside the pass's rectangle, and
-    the swept ones inside the shadow pass's polygon."""
+    """Points inside each shape's bounding sphere and world box (primary), within the occlusion
+    reach of those (ao), and points of its bounding sphere swept away from the light through
+    the scene's bound (shadow) project inside the pass's rectangle, and the swept ones inside the
+    shadow pass's polygon."""
     rng = np.random.default_rng(0)
     scene = lattice(3, spacing=2.0)
     scene.camera = Camera(position=(3.0, 2.5, -5.5))            # close: some spheres near the eye
@@ -207,8 +208,11 @@ def test_rectangles_hold_every_point_a_pass_can_shade():
     bx, by, bz, br = codegen.scene_bound(scene)
     for i, s in enumerate(scene.shapes):
         c, rad = s.bounding_sphere()
-        for name, pts in (("primary", c + dirs * rad),
-                          ("ao", c + dirs * (rad + codegen.AO_REACH) * rng.uniform(0, 1, (400, 1))),
+        lo, hi = s.world_bounds()
+        # where the shape can be: inside both its bounding sphere and its world box
+        solid = np.clip(c + dirs * rad * rng.uniform(0, 1, (400, 1)), lo, hi)
+        for name, pts in (("primary", solid),
+                          ("ao", solid + dirs[::-1] * codegen.AO_REACH * rng.uniform(0, 1, (400, 1))),
                           ("shadow", c + dirs * rad * rng.uniform(0, 1, (400, 1))
                            - np.outer(rng.uniform(0, 2 * br, 400), toward))):
             if name == "shadow":   # only points inside the scene's bound can be hit points
