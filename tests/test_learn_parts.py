@@ -57,6 +57,24 @@ def test_dims_normalisation_round_trip():
         assert np.allclose(encoding.denormalise_dims(index, n), dims, atol=1e-6)
 
 
+def test_centroid_targets_lie_in_the_generator_cube_and_round_trip():
+    from sdfcore.dataset import DatasetOptions, sample_scene
+    types = prims.DATASET_SHAPES
+    opts = DatasetOptions(seed=11, size=300, shapes=tuple(prims.BY_NAME[n].index for n in
+                                                          ("cone", "pyramid", "roundcone", "box")))
+    far = 0
+    for k in range(300):
+        scene = sample_scene(opts, k)
+        for t, shape in zip(encoding.scene_targets(scene, types, centroid=True), scene.shapes):
+            assert np.all(np.abs(t["pos"]) <= 1.0 + 1e-3)       # the generator's centre cube
+            far += np.abs(shape.position).max() > 1.5
+            six = np.concatenate([t["rot"][:, 0], t["rot"][:, 1]])
+            back = encoding.slot_to_shape(types, t["type"], t["op"], t["pos"], six, t["dims"],
+                                          t["rgb"], 0.0, centroid=True)
+            assert np.allclose(back.position, shape.position, atol=2e-3)
+    assert far > 100          # origins of cones and pyramids are often far from the middle
+
+
 @pytest.fixture(scope="module")
 def small_set(gl_ctx):
     from sdfcore.dataset import DatasetOptions
@@ -85,13 +103,52 @@ def test_a_few_training_steps_reduce_the_loss(small_set):
     assert losses[-1] < 0.7 * losses[0]
 
 
+def test_shape_visibility_drops_shapes_the_image_cannot_show(gl_ctx):
+    from sdfcore.learn.data import shape_visibility
+    from sdfcore.learn.decode import dataset_look
+    from sdfcore.learn.encoding import scene_targets
+    from sdfcore.scene import Op, Scene, Shape
+    sphere, box = (prims.BY_NAME[n].index for n in ("sphere", "box"))
+    base = Shape.of(sphere, slots={"a": 1.0}, rgb=(1.0, 0.2, 0.2))
+    miss = Shape.of(box, op=Op.SUBTRACT, position=(0.0, 3.0, 0.0), rgb=(0.2, 0.2, 1.0))
+    cut = Shape.of(box, op=Op.SUBTRACT, position=(0.8, 0.8, -0.8), rgb=(0.2, 0.2, 1.0))
+    inside = Shape.of(box, slots={"a": 0.3, "b": 0.3, "c": 0.3}, rgb=(0.2, 1.0, 0.2))
+    beside = miss.copy(op=Op.UNION, position=(-2.0, 0.0, 0.0))
+    scenes = [dataset_look(Scene(shapes=s)) for s in
+              ([base, miss], [base, cut], [base, inside], [inside, beside])]
+    seen = shape_visibility(scenes)
+    assert [list(map(bool, v)) for v in seen] == [[True, False], [True, True], [True, False],
+                                                  [True, True]]
+    types = prims.DATASET_SHAPES
+    t = scene_targets(scenes[0], types, seen[0])
+    assert len(t) == 1 and t[0]["type"] == types.index(sphere)
+    assert len(scene_targets(scenes[0], types)) == 2
+
+
+def test_config_extra_sets_are_checked(tmp_path):
+    import json
+    from sdfcore.learn.train import load_config
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps({"extra_sets": [{"seed": 4, "images": 10, "max_shapes": 1}],
+                                "shown_only": True}))
+    cfg = load_config(path)
+    assert cfg.extra_sets[0]["max_shapes"] == 1 and cfg.shown_only
+    assert cfg.dataset_options(4, max_shapes=1).max_shapes == 1
+    path.write_text(json.dumps({"extra_sets": [{"images": 10}]}))
+    with pytest.raises(ValueError, match="seed"):
+        load_config(path)
+
+
 def test_train_writes_weights_and_resumes(tmp_path, gl_ctx):
     from sdfcore.learn.model_io import load_model
     from sdfcore.learn.train import TrainConfig, train
     cfg = TrainConfig(train_images=24, val_images=8, steps=3, batch=8, checkpoint_every=3,
-                      log_every=1)
+                      log_every=1, shown_only=True, render_size=128,
+                      extra_sets=({"seed": 5, "images": 8, "max_shapes": 1},))
     res = train(cfg, tmp_path)
     assert res["steps"] == 3 and (tmp_path / "losses.png").stat().st_size > 1000
+    assert {p.name for p in tmp_path.glob("*.npz")} == {"data.npz", "data_5.npz", "seen.npz",
+                                                        "seen_5.npz"}
     cfg.steps = 5
     res2 = train(cfg, tmp_path)               # resumes from the checkpoint at step 3
     assert res2["steps"] == 5 and len([h for h in res2["history"] if "total" in h]) == 5

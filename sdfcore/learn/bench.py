@@ -36,7 +36,10 @@ for k > 1, and its camera poses are given), thresholded density for the 3D metri
 for novel views; its time is training time only.
 
 Metrics. type acc: ground-truth shapes whose Hungarian match (position + colour) has the right
-type; exact count: predicted count = ground-truth count; vol IoU: occupancy on a 32^3 grid over
+type; exact count: predicted count = ground-truth count; exact shown count: predicted count =
+the number of ground-truth shapes the input image shows (a shape owning >= 2% of the object's
+pixels in an 80x80 render of the input view; generated CSG scenes often hold shapes that leave
+no trace, e.g. a subtraction that misses); vol IoU: occupancy on a 32^3 grid over
 both scenes' bounds (torch evaluator); novel-view sil IoU: silhouettes from 3 other cameras
 (64x64); input-view sil IoU, PSNR and SSIM (Gaussian window sigma 1.5): the input view at
 128x128; Chamfer-L1: mean of both directions between marching-cubes surfaces of the same grid
@@ -52,8 +55,8 @@ def _nanmean(v):
 def _summary(rows: list[dict]) -> dict:
     times = [r["time"] for r in rows]
     out = {"n": len(rows), "time_median": float(np.median(times)), "time_p90": float(np.percentile(times, 90))}
-    for k in ("type_acc", "count_exact", "vol_iou", "chamfer_l1", "novel_iou", "input_iou", "psnr",
-              "ssim", "confidence", "low_confidence"):
+    for k in ("type_acc", "count_exact", "count_shown", "vol_iou", "chamfer_l1", "novel_iou",
+              "input_iou", "psnr", "ssim", "confidence", "low_confidence"):
         if any(k in r for r in rows):
             out[k] = _nanmean([r.get(k) for r in rows])
     if any("cnn_time" in r for r in rows):      # the forward alone: median, like the time
@@ -69,11 +72,14 @@ def score_scenes(preds, gts, images, times, extra=None) -> list[dict]:
     res = images.shape[1]
     pc, pm = renders(preds, res, res) if n else (None, None)
     gc, gm = renders(gts, res, res) if n else (None, None)
+    from .data import shape_visibility
     novel = novel_view_iou(preds, gts)
+    shown = [int(v.sum()) for v in shape_visibility(gts)]
     rows = []
     for i in range(n):
         r = {"time": times[i], "type_acc": type_accuracy(preds[i], gts[i]),
              "count_exact": float(len(preds[i].shapes) == len(gts[i].shapes)),
+             "count_shown": float(len(preds[i].shapes) == shown[i]),
              "novel_iou": novel[i], "input_iou": iou(pm[i], gm[i]) if preds[i].shapes else 0.0,
              "psnr": psnr(pc[i], gc[i]), "ssim": ssim(pc[i], gc[i])}
         r.update(volume_metrics(preds[i], gts[i]))
@@ -137,7 +143,8 @@ def _fmt(v, digits=3):
     return f"{v:.{digits}f}"
 
 
-COLUMNS = (("type_acc", "type acc"), ("count_exact", "exact count"), ("vol_iou", "vol IoU"),
+COLUMNS = (("type_acc", "type acc"), ("count_exact", "exact count"),
+           ("count_shown", "exact shown count"), ("vol_iou", "vol IoU"),
            ("novel_iou", "novel-view sil IoU"), ("input_iou", "input-view sil IoU"),
            ("chamfer_l1", "Chamfer-L1"), ("psnr", "PSNR dB"), ("ssim", "SSIM"),
            ("time_median", "time median s"), ("time_p90", "time p90 s"))
@@ -222,7 +229,9 @@ def goals(results: dict) -> str:
         ("1 shape: vol IoU >= 0.85 within 2 s", f"{_fmt(one_iou)} ({one_m}, median {_fmt(one_t, 2)} s)"),
         ("2-4 with ops: vol IoU >= 0.70 from the CNN", _fmt(get("2-4 with ops", "CNN", "vol_iou"))),
         ("2-4 with ops: vol IoU >= 0.85 refined", f"{_fmt(ops_iou)} ({ops_m})"),
-        ("2-4 with ops: exact count >= 0.80", _fmt(get("2-4 with ops", "CNN", "count_exact"))),
+        ("2-4 with ops: exact count >= 0.80",
+         f"{_fmt(get('2-4 with ops', 'CNN', 'count_exact'))} (count of the shapes the image "
+         f"shows: {_fmt(get('2-4 with ops', 'CNN', 'count_shown'))})"),
         ("CNN <= 5 ms per image (forward, batch 1)",
          f"{get('2-4 with ops', 'CNN', 'cnn_time') * 1000:.1f} ms (whole predict incl. reading, "
          f"segmentation and silhouette check: {cnn_time * 1000:.0f} ms)"),

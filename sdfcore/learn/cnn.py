@@ -21,6 +21,7 @@ class ModelConfig:
     hidden: int = 512
     input_size: int = 64
     extra_convs: int = 0                   # the last N stages get a second (stride 1) conv
+    pos_target: str = "origin"             # "origin" | "centroid" (encoding.shape_target)
     fields: dict = field(default_factory=dict)
 
     def layout(self) -> dict[str, tuple[int, int]]:

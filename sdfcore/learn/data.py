@@ -55,7 +55,8 @@ def frame_batch(colour: np.ndarray, mask: np.ndarray, size: int = framing.INPUT_
     return crops, masks, wins, descs
 
 
-def make_set(options, count: int, min_pixels: int = 30, progress=None, cancel=None) -> dict:
+def make_set(options, count: int, min_pixels: int = 30, progress=None, cancel=None,
+             render_size: int = RENDER_SIZE) -> dict:
     """`count` scenes of `options` whose render is not (nearly) empty, rendered and framed.
 
     Empty renders (an intersect of disjoint shapes) are skipped: an image of nothing has no
@@ -66,7 +67,7 @@ def make_set(options, count: int, min_pixels: int = 30, progress=None, cancel=No
     while len(scenes) < count:
         want = int((count - len(scenes)) * 1.15) + 8
         batch = sample(options, want, start)
-        col, msk = render_scenes(batch, cancel=cancel,
+        col, msk = render_scenes(batch, render_size, cancel=cancel,
                                  progress=(lambda f, m: progress(len(scenes) / count, m))
                                  if progress else None)
         keep = [i for i in range(len(batch)) if msk[i].sum() >= min_pixels]
@@ -81,3 +82,36 @@ def make_set(options, count: int, min_pixels: int = 30, progress=None, cancel=No
     return {"scenes": scenes[:count], "indices": np.asarray(indices[:count]), "crops": crops,
             "crop_masks": cmasks, "windows": wins, "descriptors": descs, "full": colour,
             "full_masks": mask}
+
+
+VISIBILITY_SIZE = 80        # frame for the per-shape pixel counts (99% agree with 160x160)
+MIN_SHARE = 0.02            # of the object's pixels: a shape owning less is not in the image
+
+
+def shape_visibility(scenes: list, size: int = VISIBILITY_SIZE, min_share: float = MIN_SHARE,
+                     cancel=None) -> list[np.ndarray]:
+    """Per scene, one bool per shape: does the image show it?
+
+    Generated CSG scenes often hold shapes that leave no trace: a subtraction that misses, a
+    union inside or behind another, an intersection that contains the rest. No net can see
+    them; as targets they are label noise (a type, position and count from nothing). A shape
+    counts as shown when it owns at least `min_share` of the object's pixels (the renderer's
+    shape ids: a cut surface belongs to the shape that cuts); the largest one always does.
+    """
+    from ..dataset.batch_render import key_for, render_batch
+    from ..jobs import check
+    out = []
+    if not scenes:
+        return out
+    key = key_for(scenes)
+    for start in range(0, len(scenes), CHUNK):
+        check(cancel)
+        part = scenes[start:start + CHUNK]
+        _, ids = render_batch(part, (size, size), masks=True, key=key)
+        for sc, im in zip(part, ids):
+            k = len(sc.visible_shapes())
+            px = np.bincount(im.ravel(), minlength=k + 1)[1:k + 1]
+            seen = px >= max(1.0, min_share * px.sum())
+            seen[int(np.argmax(px))] = True
+            out.append(seen)
+    return out

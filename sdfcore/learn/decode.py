@@ -19,8 +19,10 @@ def dataset_look(scene: Scene) -> Scene:
 
 
 def decode_fields(fields: dict, types, b: int = 0, max_shapes: int | None = None,
-                  threshold: float = EXIST_THRESHOLD) -> tuple[Scene, list[dict]]:
-    """Image b's scene and, per kept shape, its probabilities (existence, type, op)."""
+                  threshold: float = EXIST_THRESHOLD,
+                  centroid: bool = False) -> tuple[Scene, list[dict]]:
+    """Image b's scene and, per kept shape, its probabilities (existence, type, op);
+    `centroid`: the position head predicts centroids (ModelConfig.pos_target)."""
     from .encoding import OPS, slot_to_shape
     ex = 1 / (1 + np.exp(-fields["exist"][b].detach().numpy()))
     type_p = fields["type"][b].detach().softmax(-1).numpy()
@@ -45,7 +47,7 @@ def decode_fields(fields: dict, types, b: int = 0, max_shapes: int | None = None
                                     fields["rot"][b, k].detach().numpy(),
                                     fields["dims"][b, k].detach().numpy(),
                                     fields["rgb"][b, k].detach().numpy(),
-                                    float(fields["blend"][b, k])))
+                                    float(fields["blend"][b, k]), centroid))
         info.append({"slot": int(k), "exist": float(ex[k]), "type": types[t],
                      "type_prob": float(type_p[k, t]), "op_prob": float(op_p[k, o]),
                      "type_probs": type_p[k].tolist(), "op_probs": op_p[k].tolist()})

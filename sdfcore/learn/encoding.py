@@ -143,29 +143,56 @@ def denormalise_dims(index: int, n) -> tuple[float, ...]:
 
 
 # --- scene <-> targets ---------------------------------------------------------------------------
-def shape_target(shape: Shape, order: float, types: tuple[int, ...]) -> dict:
-    """One ground-truth shape as plain arrays (type -1 when the model cannot name it)."""
+def centroid_offset(index: int, dims, r: np.ndarray) -> np.ndarray:
+    """World offset from a primitive's centroid to its origin (the generator's ``gen_center``:
+    a cone's or pyramid's origin sits at its tip or base, up to 6 units from its middle)."""
+    p = prims.get(index)
+    if p.gen_center is None:
+        return np.zeros(3)
+    return r @ np.asarray(p.gen_center(list(dims)), float)
+
+
+def shape_target(shape: Shape, order: float, types: tuple[int, ...],
+                 centroid: bool = False) -> dict:
+    """One ground-truth shape as plain arrays (type -1 when the model cannot name it).
+
+    With `centroid`, the position target is the shape's centroid, which the image shows,
+    instead of its origin, which for a cone is the centroid plus a rotated, size-dependent
+    offset the net would have to compose itself."""
     r = euler_matrix(shape.rotation)
     dims_n, dims_mask = normalise_dims(shape.index, shape.dims) if shape.index in types else \
         (np.zeros(N_DIMS), np.zeros(N_DIMS))
     op = int(shape.op) if int(shape.op) in (0, 1, 2) else 2
+    pos = np.asarray(shape.position, float)
+    if centroid:
+        pos = pos - centroid_offset(shape.index, shape.dims, r)
     return {"type": types.index(shape.index) if shape.index in types else -1, "op": op,
-            "order": order, "pos": np.asarray(shape.position, float), "rot": r,
+            "order": order, "pos": pos, "rot": r,
             "dims": dims_n, "dims_mask": dims_mask, "rgb": np.asarray(shape.rgb, float),
             "blend": float(shape.blend)}
 
 
-def scene_targets(scene, types: tuple[int, ...]) -> list[dict]:
+def scene_targets(scene, types: tuple[int, ...], seen=None, centroid: bool = False) -> list[dict]:
+    """Targets of the scene's shapes; with `seen` (one bool per visible shape) only the shapes
+    the image shows (see ``data.shape_visibility``), their fold order renumbered."""
     shapes = scene.visible_shapes()
+    if seen is not None:
+        shapes = [s for s, v in zip(shapes, seen) if v]
     n = max(len(shapes) - 1, 1)
-    return [shape_target(s, i / n, types) for i, s in enumerate(shapes)]
+    return [shape_target(s, i / n, types, centroid) for i, s in enumerate(shapes)]
 
 
-def slot_to_shape(types, type_idx: int, op_idx: int, pos, rot6, dims_n, rgb, blend) -> Shape:
+def slot_to_shape(types, type_idx: int, op_idx: int, pos, rot6, dims_n, rgb, blend,
+                  centroid: bool = False) -> Shape:
+    """A slot as a Shape; with `centroid`, `pos` is the centroid (see shape_target)."""
     index = types[type_idx]
     m = sixd_to_matrix_np(np.asarray(rot6, float))
     rgb = tuple(float(np.clip(v, 0, 1)) for v in rgb)
+    dims = denormalise_dims(index, dims_n)
+    pos = np.asarray(pos, float)
+    if centroid:
+        pos = pos + centroid_offset(index, dims, m)
     return Shape(index=index, op=OPS[op_idx], blend=float(np.clip(blend, 0, 1)),
                  position=tuple(float(v) for v in pos), rotation=matrix_to_euler(m),
-                 dims=denormalise_dims(index, dims_n), hsv=rgb_to_hsv(rgb),
+                 dims=dims, hsv=rgb_to_hsv(rgb),
                  name=f"{prims.get(index).name.lower()}")

@@ -14,7 +14,8 @@ def save_model(model, path, extra: dict | None = None) -> None:
     cfg = model.cfg
     meta = {"config": json.dumps({"types": list(cfg.types), "slots": cfg.slots, "width": cfg.width,
                                   "hidden": cfg.hidden, "input_size": cfg.input_size,
-                                  "extra_convs": cfg.extra_convs})}
+                                  "extra_convs": cfg.extra_convs,
+                                  "pos_target": cfg.pos_target})}
     for k, v in (extra or {}).items():
         meta[k] = v if isinstance(v, str) else json.dumps(v)
     state = {k: v.detach().contiguous().clone() for k, v in model.state_dict().items()}
@@ -46,7 +47,8 @@ def load_model(path=None):
         model = SlotCNN(ModelConfig(types=tuple(cfg["types"]), slots=cfg["slots"],
                                     width=cfg["width"], hidden=cfg["hidden"],
                                     input_size=cfg["input_size"],
-                                    extra_convs=cfg.get("extra_convs", 0)))
+                                    extra_convs=cfg.get("extra_convs", 0),
+                                    pos_target=cfg.get("pos_target", "origin")))
         model.load_state_dict(load_file(str(path)))
     except (KeyError, ValueError, RuntimeError, OSError) as e:
         raise ValueError(f"model weights {path} are unreadable or do not match the model: {e}") from e

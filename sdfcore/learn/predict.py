@@ -76,7 +76,8 @@ def predict_image(image_path_or_array, *, refine_seconds: float = 0, max_shapes=
     with torch.no_grad():
         x = torch.from_numpy(np.ascontiguousarray(crop)).permute(2, 0, 1)[None].float()
         fields = model.split(model(x, torch.from_numpy(desc)[None]))
-    scene, shape_info = decode_fields(fields, model.cfg.types, 0, max_shapes)
+    scene, shape_info = decode_fields(fields, model.cfg.types, 0, max_shapes,
+                                      centroid=model.cfg.pos_target == "centroid")
     timings["cnn"] = time.perf_counter() - t1
     check(cancel)
     refined = False

@@ -36,14 +36,21 @@ class TrainConfig:
     noise_prob: float = 0.3
     extra_data_seeds: tuple[int, ...] = ()   # more training images: `extra_images` per seed
     extra_images: int = 0
+    # more sets, each {"seed", "images"} plus optional DatasetOptions overrides (e.g.
+    # "max_shapes": 1) and "render_size" (full-frame pixels; default data.RENDER_SIZE)
+    extra_sets: tuple[dict, ...] = ()
+    render_size: int = 160                   # full frame of the main set and the seed sets
+    shown_only: bool = False                 # targets: only shapes the image shows (data.shape_visibility)
+    pos_target: str = "origin"               # "centroid": the position head predicts centroids
     permute_channels: bool = True
     log_every: int = 25
     extra: dict = field(default_factory=dict)
 
-    def dataset_options(self, seed: int):
+    def dataset_options(self, seed: int, **overrides):
         from ..dataset import DatasetOptions
-        return DatasetOptions(seed=seed, max_shapes=self.max_shapes,
-                              operations=tuple(self.operations), lighting=self.lighting)
+        opts = {"max_shapes": self.max_shapes, "operations": tuple(self.operations),
+                "lighting": self.lighting, **overrides}
+        return DatasetOptions(seed=seed, **opts)
 
 
 def load_config(path) -> TrainConfig:
@@ -52,45 +59,93 @@ def load_config(path) -> TrainConfig:
     unknown = set(data) - known
     if unknown:
         raise ValueError(f"{path}: unknown train config keys {sorted(unknown)}; known {sorted(known)}")
-    for key in ("operations", "extra_data_seeds"):
+    for key in ("operations", "extra_data_seeds", "extra_sets"):
         if key in data:
             data[key] = tuple(data[key])
+    for spec in data.get("extra_sets", ()):
+        if not isinstance(spec, dict) or "seed" not in spec or "images" not in spec:
+            raise ValueError(f"{path}: every extra_sets entry needs 'seed' and 'images': {spec!r}")
     return TrainConfig(**data)
 
 
-def targets_for(scenes, types):
+def targets_for(scenes, types, seen=None, centroid: bool = False):
     from .encoding import scene_targets
     from .losses import pack_targets
-    return [pack_targets(scene_targets(s, types)) for s in scenes]
+    seen = seen if seen is not None else [None] * len(scenes)
+    return [pack_targets(scene_targets(s, types, v, centroid)) for s, v in zip(scenes, seen)]
 
 
-def _load_or_make_data(cfg: TrainConfig, out: Path, progress, cancel):
-    """(crops, descriptors, scenes): the main set (its last val_images are validation) after
-    the extra sets, each cached in OUT as data.npz / data_<seed>.npz."""
-    parts = [_load_or_make_part(cfg, out, seed, cfg.extra_images, f"data_{seed}.npz",
-                                progress, cancel) for seed in cfg.extra_data_seeds]
-    parts.append(_load_or_make_part(cfg, out, cfg.data_seed, cfg.train_images + cfg.val_images,
-                                    "data.npz", progress, cancel))
-    return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
-            [s for p in parts for s in p[2]])
-
-
-def _load_or_make_part(cfg: TrainConfig, out: Path, seed: int, count: int, name: str,
-                       progress, cancel):
-    path = out / name
-    opts = cfg.dataset_options(seed)
+def _load_or_make_seen(out: Path, name: str, scenes, cancel) -> list:
+    """Per-shape 'shown' flags of a cached part (data.shape_visibility), cached beside it."""
+    path = out / name.replace("data", "seen", 1)
+    counts = np.array([len(s.visible_shapes()) for s in scenes])
     if path.exists():
         z = np.load(path, allow_pickle=False)
+        if np.array_equal(z["counts"], counts):
+            return np.split(z["flags"], np.cumsum(counts)[:-1])
+    from .data import shape_visibility
+    seen = shape_visibility(scenes, cancel=cancel)
+    np.savez(path, counts=counts, flags=np.concatenate(seen))
+    return seen
+
+
+def _load_or_make_data(cfg: TrainConfig, out: Path, progress, cancel, size: int | None = None):
+    """(crops, descriptors, scenes, shown flags or None per scene): the extra sets, then the
+    main set (its last val_images are validation), each cached in OUT as data_<seed>.npz /
+    data.npz (and seen_*.npz). With `size`, crops are shrunk to size x size once here (what
+    the net resamples them to anyway), not every batch."""
+    specs = [(seed, cfg.extra_images, {}, cfg.render_size, f"data_{seed}.npz")
+             for seed in cfg.extra_data_seeds]
+    for spec in cfg.extra_sets:
+        spec = dict(spec)
+        seed, count = int(spec.pop("seed")), int(spec.pop("images"))
+        render = int(spec.pop("render_size", cfg.render_size))
+        specs.append((seed, count, spec, render, f"data_{seed}.npz"))
+    specs.append((cfg.data_seed, cfg.train_images + cfg.val_images, {}, cfg.render_size,
+                  "data.npz"))
+    parts = []
+    for seed, count, overrides, render, name in specs:
+        crops, descs, scenes = _load_or_make_part(cfg, out, seed, count, overrides, render, name,
+                                                  progress, cancel)
+        seen = _load_or_make_seen(out, name, scenes, cancel) if cfg.shown_only else \
+            [None] * len(scenes)
+        parts.append((shrink(crops, size) if size else crops, descs, scenes, seen))
+    return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+            [s for p in parts for s in p[2]], [v for p in parts for v in p[3]])
+
+
+def shrink(crops: np.ndarray, size: int, chunk: int = 1024) -> np.ndarray:
+    """uint8 NxSxSx3 crops area-resampled to size x size (the model's own resampling)."""
+    import torch
+    import torch.nn.functional as F
+    if crops.shape[1] == size:
+        return crops
+    out = np.empty((len(crops), size, size, 3), np.uint8)
+    for s in range(0, len(crops), chunk):
+        x = torch.from_numpy(crops[s:s + chunk]).permute(0, 3, 1, 2).float()
+        x = F.interpolate(x, size=(size, size), mode="area")
+        out[s:s + chunk] = x.round().clamp(0, 255).byte().permute(0, 2, 3, 1).numpy()
+    return out
+
+
+def _load_or_make_part(cfg: TrainConfig, out: Path, seed: int, count: int, overrides: dict,
+                       render_size: int, name: str, progress, cancel):
+    path = out / name
+    opts = cfg.dataset_options(seed, **overrides)
+    if path.exists():
+        z = np.load(path, allow_pickle=False)
+        cached_size = int(z["render_size"]) if "render_size" in z.files else 160
         if z["options"].item() == json.dumps(opts.to_dict(), sort_keys=True) and \
-                len(z["crops"]) == count:
+                len(z["crops"]) == count and cached_size == render_size:
             from ..dataset import sample_scene
             scenes = [sample_scene(opts.replace(size=int(z["indices"].max()) + 1), int(k))
                       for k in z["indices"]]
             return z["crops"], z["descriptors"], scenes
     from .data import make_set
-    s = make_set(opts, count, progress=progress, cancel=cancel)
+    s = make_set(opts, count, progress=progress, cancel=cancel, render_size=render_size)
     np.savez(path, crops=s["crops"], descriptors=s["descriptors"], indices=s["indices"],
-             options=np.array(json.dumps(opts.to_dict(), sort_keys=True)))
+             options=np.array(json.dumps(opts.to_dict(), sort_keys=True)),
+             render_size=np.array(render_size))
     return s["crops"], s["descriptors"], s["scenes"]
 
 
@@ -181,15 +236,18 @@ def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=No
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     types = tuple(prims.DATASET_SHAPES)
+    if cfg.pos_target not in ("origin", "centroid"):
+        raise ValueError(f"pos_target must be 'origin' or 'centroid', not {cfg.pos_target!r}")
     progress(0.0, "rendering training data")
-    crops, descs, scenes = _load_or_make_data(
-        cfg, out, lambda f, m: progress(0.2 * f, m), cancel)
-    targets = targets_for(scenes, types)
+    crops, descs, scenes, seen = _load_or_make_data(
+        cfg, out, lambda f, m: progress(0.2 * f, m), cancel, size=cfg.input_size)
+    targets = targets_for(scenes, types, seen, centroid=cfg.pos_target == "centroid")
     n_val = cfg.val_images
     val_idx = np.arange(len(crops) - n_val, len(crops))
     train_idx = np.arange(len(crops) - n_val)
     model = SlotCNN(ModelConfig(types=types, slots=cfg.slots, width=cfg.width, hidden=cfg.hidden,
-                                 input_size=cfg.input_size, extra_convs=cfg.extra_convs))
+                                 input_size=cfg.input_size, extra_convs=cfg.extra_convs,
+                                 pos_target=cfg.pos_target))
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
     # warm-up then cosine, as a function of the step so a resumed run may extend `steps`
     warm = max(1, cfg.steps // 20)
