@@ -193,20 +193,25 @@ def build_band(field: SceneField, grid: Grid, progress=None, cancel=None, cull: 
         far = np.maximum(np.abs(even), np.abs(centre))
         free = ((even < 0) == (centre < 0)) & (
             (near > _TWO_BALLS * h * SLACK + 0.05 * h) | (far > _ONE_BALL * h * SLACK + 0.05 * h))
-        flat = np.flatnonzero(~free)
-        cell, vox = flat // 8, flat % 8
-        voxel_rows = rows.reshape(-1)[cell[:, None] * 27 + _VOXEL_CORNERS[vox]]   # (K, 8)
-        samples += evaluate(voxel_rows)
+        need = ~free
+        lattice = np.zeros(rows.shape, bool)        # the lattice points non-free voxels use
+        for v in range(8):
+            lattice[:, _VOXEL_CORNERS[v]] |= need[:, v, None]
+        samples += evaluate(rows[lattice])
     else:
         samples += evaluate(rows)
-        cell = np.repeat(np.arange(len(corner)), 8)
-        vox = np.tile(np.arange(8), len(corner))
-        voxel_rows = rows[cell[:, None], _VOXEL_CORNERS[vox]]
+        need = np.ones((len(corner), 8), bool)
     report(0.9, "band: voxel corners")
-    case = np.packbits(values[voxel_rows] < 0, axis=1, bitorder="little")[:, 0]
-    crossing = (case != 0) & (case != 255)
-    voxel_rows, case = voxel_rows[crossing], case[crossing]
-    voxels = (corner[cell[crossing]] + _CHILDREN[vox[crossing]]).astype(np.int32)
+    # cases of all eight voxels of every cell from its lattice (garbage where not needed)
+    inside = values[rows] < 0                                      # (M, 27)
+    case = np.zeros((len(corner), 8), np.uint8)
+    for c in range(8):
+        case |= inside[:, _VOXEL_CORNERS[:, c]].astype(np.uint8) << c
+    flat = np.flatnonzero(need & (case != 0) & (case != 255))
+    cell, vox = flat // 8, flat % 8
+    case = case.reshape(-1)[flat]
+    voxel_rows = rows.reshape(-1)[cell[:, None] * 27 + _VOXEL_CORNERS[vox]]    # (N, 8)
+    voxels = (corner[cell] + _CHILDREN[vox]).astype(np.int32)
     # compact: keep only the evaluated samples
     done = ~np.isnan(values)
     compact = np.cumsum(done) - 1
