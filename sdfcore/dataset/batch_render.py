@@ -251,9 +251,11 @@ class BatchRenderer:
     # next batch and encodes the last one's PNGs while llvmpipe renders this one.
     def prepare(self, scenes, tiles, width: int, height: int, key: SlotProgramKey,
                 masks: bool = False) -> "AtlasBatch":
-        """Everything about one atlas pass that needs no GL: rectangles, programs, uniforms."""
+        """Everything about one atlas pass that needs no GL: rectangles, each image's program,
+        the uniform-block data."""
         cols, rows = atlas_grid(width, height)
-        if any(b <= a for a, b in zip(tiles, tiles[1:])) or not 0 <= tiles[0] < cols * rows:
+        if (not scenes or len(tiles) != len(scenes) or any(b <= a for a, b in zip(tiles, tiles[1:]))
+                or not 0 <= tiles[0] <= tiles[-1] < cols * rows):
             raise ValueError("one atlas pass needs increasing tile indices inside the atlas")
         keys = [self.scene_key(key, sc) for sc in scenes]
         stride = -(-key.slots * FLOATS_PER_SLOT * 4 // self._align) * self._align
