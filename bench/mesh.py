@@ -2,13 +2,17 @@
 
     .venv/bin/python bench/mesh.py [--quick] [--chart docs/mesh_bench.png]
 
-For each scene and resolution: our mesher (band + marching cubes + colours and normals), and the
-dense baseline (every grid sample through the same torch evaluator, one scikit-image
-marching_cubes on the whole volume; no colours or normals). Both meshes are scored against the
-same true-surface samples: Hausdorff and Chamfer-L1 against the analytic SDF. Peak memory is the process's peak
-resident size above its size before the case, sampled every 5 ms (torch's buffers included).
-"speedup" is dense CPU time over ours; CPU time (process_time) is shown beside wall time because
-this 2-core machine is shared, and wall time there mostly measures the other jobs.
+For each scene and resolution: our mesher ("band": sparse narrow band + vectorised marching
+cubes + colours and normals), the previous version of it ("blocks", commit OLD_COMMIT: a denser
+band painted into 17^3 blocks and scikit-image marching cubes per block, run from a copy of that
+commit in a subprocess, same machine, same run), and the dense baseline (every grid sample
+through the same torch evaluator, one scikit-image marching_cubes on the whole volume; no colours
+or normals). Meshes are scored against the same true-surface samples: Hausdorff and Chamfer-L1
+against the analytic SDF. Peak memory is the process's peak resident size above its size before
+the case, sampled every 5 ms (torch's buffers included). "mesh cpu" is the process time of the
+band and marching cubes (what fogleman/sdf's figure covers: it makes neither colours nor
+normals), "cpu" adds colours and normals; CPU time (process_time) is shown beside wall time
+because this 2-core machine is shared, and wall time there mostly measures the other jobs.
 The anchor: fogleman/sdf takes 2.8-5.3 s for 2^24 samples (~256^3) of its README scene on a
 2-core CPU, as an unwelded soup.
 """
@@ -29,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from sdfcore.scene import Op, Scene, Shape  # noqa: E402
 
 FOGLEMAN_256 = (2.8, 5.3)
+OLD_COMMIT = "d8044e36b24eab5f01ad34ce08fbf734e5b01f3e"     # the per-block scikit-image mesher
 
 
 def scenes() -> dict[str, Scene]:
@@ -88,7 +93,8 @@ def ours(scene, resolution, **options):
         t, c = time.perf_counter(), time.process_time()
         mesh, report = build(scene, resolution=resolution, measure=False, **options)
         seconds = time.perf_counter() - t
-    report["cpu_s"] = time.process_time() - c
+    report["cpu_total"] = time.process_time() - c
+    report["cpu_mesh"] = report["cpu_s"]["band"] + report["cpu_s"]["extract"]
     from sdfcore.mesh.quality import topology
     report.update(topology(np.asarray(mesh.vertices), np.asarray(mesh.faces)))   # untimed
     return np.asarray(mesh.vertices), np.asarray(mesh.faces), seconds, mem.mb, report
@@ -117,6 +123,60 @@ def dense(scene, resolution):
     cpu = time.process_time() - c
     del volume
     return grid.lo + v.astype(float) * grid.voxel, f.astype(np.int64), (seconds, cpu), mem.mb, grid
+
+
+_OLD_SCRIPT = r"""
+import json, os, pickle, sys, threading, time
+sys.path.insert(0, sys.argv[1])
+import numpy as np, torch
+torch.set_num_threads(1)
+from sdfcore.mesh.api import build
+{peak}
+cases = pickle.load(open(sys.argv[2], "rb"))
+build(cases[0][0], resolution=32, measure=False)
+for scene, res in cases:
+    with PeakRSS() as mem:
+        t, c = time.perf_counter(), time.process_time()
+        mesh, rep = build(scene, resolution=res, measure=False)
+        wall = time.perf_counter() - t
+    cpu = time.process_time() - c
+    np.savez(os.path.join(sys.argv[3], f"{{scene.name}}_{{res}}.npz"), v=mesh.vertices, f=mesh.faces)
+    print(json.dumps(dict(scene=scene.name, res=res, wall=wall, cpu=cpu, mb=mem.mb,
+                          samples=rep["samples_evaluated"], tris=len(mesh.faces))), flush=True)
+"""
+
+
+def old_path(cases):
+    """{(scene, res): (result, vertices, faces)} from the previous mesher (OLD_COMMIT), run in a
+    subprocess from a copy of that commit's sdfcore; {} where git cannot give it."""
+    import inspect
+    import json
+    import pickle
+    import subprocess
+    import tempfile
+    repo = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as tmp:
+        archive = subprocess.run(["git", "-C", str(repo), "archive", OLD_COMMIT, "sdfcore"],
+                                 capture_output=True)
+        if archive.returncode:
+            print(f"(old mesher unavailable: {archive.stderr.decode().strip()})")
+            return {}
+        subprocess.run(["tar", "-x", "-C", tmp], input=archive.stdout, check=True)
+        with open(Path(tmp) / "cases.pkl", "wb") as fh:
+            pickle.dump(cases, fh)
+        script = _OLD_SCRIPT.format(peak=inspect.getsource(PeakRSS))
+        run = subprocess.run([sys.executable, "-c", "import os\n" + script, tmp,
+                              str(Path(tmp) / "cases.pkl"), tmp],
+                             capture_output=True, text=True)
+        if run.returncode:
+            print(f"(old mesher failed: {run.stderr.strip()[-400:]})")
+            return {}
+        out = {}
+        for line in run.stdout.splitlines():
+            r = json.loads(line)
+            mesh = np.load(Path(tmp) / f"{r['scene']}_{r['res']}.npz")
+            out[r["scene"], r["res"]] = (r, mesh["v"], mesh["f"])
+        return out
 
 
 def score(scene, resolution, meshes):
@@ -155,79 +215,110 @@ def main(argv=None) -> int:
     plan = {"sphere": [64, 128, 256, 512], "bottle": [64, 128, 256],
             "readme": [64, 128, 256, 512], "blend32": [64, 128, 256]}
     dense_max = {"sphere": 512, "bottle": 256, "readme": 256, "blend32": 256}
+    old_max = {"sphere": 256, "bottle": 256, "readme": 256, "blend32": 256}
     if args.quick:
         plan = {k: [64, 128] for k in plan}
     print(f"machine: {machine()}")
     all_scenes = scenes()
     ours(all_scenes["sphere"], 32)           # warm up imports and torch kernels
+    old_cases = [(all_scenes[n], r) for n, rs in plan.items() for r in rs if r <= old_max[n]]
+    t = time.perf_counter()
+    old = old_path(old_cases) if old_cases else {}
+    print(f"(previous mesher, {len(old)} cases in a subprocess: {time.perf_counter() - t:.0f} s)")
     rows = []
-    header = (f"{'scene':8s} {'res':>4s} {'method':7s} {'time s':>7s} {'cpu s':>6s} {'peak MB':>8s} "
-              f"{'samples':>10s} {'tris':>8s} {'weld':>5s} {'H vox':>6s} {'Hausdorff':>9s} "
-              f"{'Chamfer':>9s} {'speedup':>7s}")
+    header = (f"{'scene':8s} {'res':>4s} {'method':7s} {'time s':>7s} {'cpu s':>6s} "
+              f"{'mesh cpu':>8s} {'peak MB':>8s} {'samples':>10s} {'tris':>8s} {'weld':>5s} "
+              f"{'H vox':>6s} {'Hausdorff':>9s} {'Chamfer':>9s} {'vs dense':>8s} {'vs old':>7s}")
     print(header)
     print("-" * len(header))
     for name, resolutions in plan.items():
         scene = all_scenes[name]
         for res in resolutions:
             v, f, t_ours, mb_ours, rep = ours(scene, res)
-            meshes = [(v, f)]
-            base = None
+            entries = [dict(method="band", time=t_ours, cpu=rep["cpu_total"],
+                            mesh_cpu=rep["cpu_mesh"], mb=mb_ours,
+                            samples=rep["samples_evaluated"], tris=len(f),
+                            welded=rep["watertight"], mesh=(v, f))]
+            if (name, res) in old:
+                r, ov, of = old[name, res]
+                entries.append(dict(method="blocks", time=r["wall"], cpu=r["cpu"], mesh_cpu=None,
+                                    mb=r["mb"], samples=r["samples"], tris=r["tris"],
+                                    welded=True, mesh=(ov, of)))
             if res <= dense_max[name]:
-                dv, df, (t_dense, c_dense), mb_dense, _ = dense(scene, res)
-                meshes.append((dv, df))
-                base = (t_dense, mb_dense, len(df), c_dense)
-            scores, grid = score(scene, res, meshes)
-            entries = [("band", t_ours, rep["cpu_s"], mb_ours, rep["samples_evaluated"], len(f),
-                        rep["watertight"], scores[0])]
-            if base:
-                entries.append(("dense", base[0], base[3], base[1], grid.dense_samples(),
-                                base[2], None, scores[1]))
-            for method, t, cpu, mb, samples, tris, welded, s in entries:
-                speed = f"{base[3] / cpu:6.1f}x" if base and method == "band" else ""
-                print(f"{name:8s} {res:4d} {method:7s} {t:7.3f} {cpu:6.2f} {mb:8.0f} {samples:10d} "
-                      f"{tris:8d} {'yes' if welded else ('-' if welded is None else 'NO'):>5s} "
-                      f"{s['hausdorff_voxels']:6.2f} {s['hausdorff']:9.2e} "
-                      f"{s['chamfer_l1']:9.2e} {speed:>7s}", flush=True)
-                rows.append(dict(scene=name, res=res, method=method, time=t, cpu=cpu, mb=mb,
-                                 tris=tris,
-                                 hausdorff=s["hausdorff"], chamfer=s["chamfer_l1"],
-                                 hvox=s["hausdorff_voxels"]))
+                dv, df, (t_dense, c_dense), mb_dense, grid = dense(scene, res)
+                entries.append(dict(method="dense", time=t_dense, cpu=c_dense, mesh_cpu=c_dense,
+                                    mb=mb_dense, samples=grid.dense_samples(), tris=len(df),
+                                    welded=None, mesh=(dv, df)))
+            scores, grid = score(scene, res, [e["mesh"] for e in entries])
+            base = {e["method"]: e for e in entries}
+            for e, sc in zip(entries, scores):
+                vs_dense = vs_old = ""
+                if e["method"] == "band" and "dense" in base:
+                    vs_dense = f"{base['dense']['cpu'] / e['cpu']:7.1f}x"
+                if e["method"] == "band" and "blocks" in base:
+                    vs_old = f"{base['blocks']['cpu'] / e['cpu']:6.1f}x"
+                mesh_cpu = f"{e['mesh_cpu']:8.2f}" if e["mesh_cpu"] is not None else f"{'':8s}"
+                welded = "yes" if e["welded"] else ("-" if e["welded"] is None else "NO")
+                print(f"{name:8s} {res:4d} {e['method']:7s} {e['time']:7.3f} {e['cpu']:6.2f} "
+                      f"{mesh_cpu} {e['mb']:8.0f} {e['samples']:10d} {e['tris']:8d} {welded:>5s} "
+                      f"{sc['hausdorff_voxels']:6.2f} {sc['hausdorff']:9.2e} "
+                      f"{sc['chamfer_l1']:9.2e} {vs_dense:>8s} {vs_old:>7s}", flush=True)
+                rows.append(dict(scene=name, res=res, method=e["method"], time=e["time"],
+                                 cpu=e["cpu"], mesh_cpu=e["mesh_cpu"], mb=e["mb"],
+                                 tris=e["tris"], hausdorff=sc["hausdorff"],
+                                 chamfer=sc["chamfer_l1"], hvox=sc["hausdorff_voxels"]))
     print()
     for r in rows:
         if r["scene"] == "readme" and r["res"] == 256 and r["method"] == "band":
-            print(f"fogleman/sdf README scene at ~256^3 (2^24 samples): 2.8-5.3 s on a 2-core CPU; "
-                  f"ours {r['time']:.3f} s wall, {r['cpu']:.3f} s CPU, welded, coloured: "
-                  f"{FOGLEMAN_256[0] / r['cpu']:.1f}-{FOGLEMAN_256[1] / r['cpu']:.1f}x by CPU "
-                  f"time, {FOGLEMAN_256[0] / r['time']:.1f}-{FOGLEMAN_256[1] / r['time']:.1f}x "
-                  f"by wall time on this machine, Hausdorff {r['hvox']:.2f} voxels")
+            lo, hi = FOGLEMAN_256
+            print(f"fogleman/sdf README scene at ~256^3 (2^24 samples): {lo}-{hi} s on a 2-core "
+                  f"CPU, unwelded, no colours or normals. Ours, welded: mesh {r['mesh_cpu']:.3f} s "
+                  f"CPU = {lo / r['mesh_cpu']:.1f}-{hi / r['mesh_cpu']:.1f}x; with colours and "
+                  f"normals {r['cpu']:.3f} s CPU ({r['time']:.3f} s wall) = "
+                  f"{lo / r['cpu']:.1f}-{hi / r['cpu']:.1f}x; Hausdorff {r['hvox']:.2f} voxels")
+    report_cost(all_scenes["readme"], 256)
     variants(all_scenes)
     chart(rows, args.chart)
     return 0
 
 
+def report_cost(scene, resolution):
+    """What the quality report adds to an export (it is not part of the mesh's time)."""
+    from sdfcore.mesh.api import build
+    _, rep = build(scene, resolution=resolution, measure=True)
+    cpu = rep["cpu_s"]
+    parts = ", ".join(f"{k} {cpu[k]:.2f}" for k in ("band", "extract", "attributes", "truth",
+                                                     "topology", "quality") if k in cpu)
+    print(f"\nquality report, {scene.name} at {resolution}: CPU s per stage: {parts}; the report "
+          f"(truth + topology + quality) costs "
+          f"{sum(cpu.get(k, 0) for k in ('truth', 'topology', 'quality')):.2f} s CPU")
+
+
 def variants(all_scenes):
     """Block size, thread count, culling and sharp mode on one case each."""
     print("\nvariants (bottle and readme at 256):")
-    print(f"{'case':34s} {'time s':>7s} {'cpu s':>6s} {'tris':>8s} {'shapes/sample':>13s}")
+    print(f"{'case':34s} {'time s':>7s} {'cpu s':>6s} {'tris':>8s} {'shapes/sample':>13s} "
+          f"{'samples':>9s}")
     for label, scene, opts in [
             ("bottle block 8", "bottle", dict(block=8)),
             ("bottle block 16 (default)", "bottle", dict(block=16)),
             ("bottle block 32", "bottle", dict(block=32)),
             ("bottle 2 torch threads", "bottle", dict(threads=2)),
+            ("readme no voxel pruning", "readme", dict(prune=False)),
             ("readme no culling", "readme", dict(cull=False)),
             ("readme culling (default)", "readme", dict()),
             ("blend32 no culling", "blend32", dict(cull=False)),
             ("blend32 culling (default)", "blend32", dict())]:
         v, f, t, mb, rep = ours(all_scenes[scene], 256, **opts)
-        print(f"{label:34s} {t:7.3f} {rep['cpu_s']:6.2f} {len(f):8d} "
-              f"{rep['shapes_per_sample']:13.2f}", flush=True)
+        print(f"{label:34s} {t:7.3f} {rep['cpu_total']:6.2f} {len(f):8d} "
+              f"{rep['shapes_per_sample']:13.2f} {rep['samples_evaluated']:9d}", flush=True)
     print("\nsharp features, readme scene (edge-heavy), marching cubes vs dual contouring:")
     for res in (64, 128):
         for sharp in (False, True):
             v, f, t, mb, rep = ours(all_scenes["readme"], res, sharp=sharp)
             s, _ = score(all_scenes["readme"], res, [(v, f)])
             print(f"  {res:4d} {'dual contouring' if sharp else 'marching cubes':16s} {t:7.3f} s "
-                  f"({rep['cpu_s']:.2f} CPU) "
+                  f"({rep['cpu_total']:.2f} CPU) "
                   f"{len(f):8d} tris  Hausdorff {s[0]['hausdorff_voxels']:.2f} vox  Chamfer "
                   f"{s[0]['chamfer_l1']:.2e}  watertight {rep['watertight']}", flush=True)
 
@@ -242,12 +333,13 @@ def chart(rows, path):
     for ax, key, label in ((axes[0], "chamfer", "Chamfer-L1 (world units)"),
                            (axes[1], "hausdorff", "Hausdorff (world units)")):
         for scene, colour in colours.items():
-            for method, style in (("band", "-o"), ("dense", "--s")):
+            for method, style in (("band", "-o"), ("blocks", ":^"), ("dense", "--s")):
                 pts = sorted((r["cpu"], r[key]) for r in rows
                              if r["scene"] == scene and r["method"] == method)
                 if pts:
                     ax.plot(*zip(*pts), style, color=colour, ms=4,
-                            label=f"{scene} {'narrow band' if method == 'band' else 'dense grid'}")
+                            label=f"{scene} " + {"band": "sparse band", "blocks": "previous (blocks)",
+                                                 "dense": "dense grid"}[method])
         ax.axvspan(*FOGLEMAN_256, color="0.85", label="fogleman/sdf 256³ (readme)")
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -255,7 +347,8 @@ def chart(rows, path):
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=7, ncol=2)
-    fig.suptitle("Mesh error against time: narrow band vs dense grid (same evaluator, same run)")
+    fig.suptitle("Mesh error against CPU time: sparse band vs previous mesher vs dense grid "
+                 "(same evaluator, same run)")
     fig.tight_layout()
     from sdfcore.io_utils import atomic_path
     with atomic_path(path) as tmp:
