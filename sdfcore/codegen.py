@@ -418,20 +418,37 @@ def impostor_rects(scene: Scene, width: int, height: int, spheres=None) -> dict[
     bx, by, bz, br = scene_bound(scene, spheres)
     oc = centres - np.array([bx, by, bz])
     b = oc @ -toward
-    length = -b + np.sqrt(np.maximum(b * b - (oc * oc).sum(1) + br * br, 0.0)) + radii
+    # a hit point x - s * toward (x in the sphere) lies in the bound, so the centre's point
+    # c - s * toward lies within br + radius of the bound's centre: that sphere's exit caps s
+    length = -b + np.sqrt(np.maximum(b * b - (oc * oc).sum(1) + (br + radii) ** 2, 0.0))
     near = _sphere_rects(scene.camera, centres, radii, width, height, clip=False)
     far = _sphere_rects(scene.camera, centres - np.outer(length, toward), radii, width, height,
                         clip=False)
     shadow = np.clip(np.concatenate([np.minimum(near[:, :2], far[:, :2]),
                                      np.maximum(near[:, 2:], far[:, 2:])], axis=1), -1.0, 1.0)
     shadow[(shadow[:, 0] >= shadow[:, 2]) | (shadow[:, 1] >= shadow[:, 3])] = (1, 1, 1, 1)
-    return {"primary": primary, "shadow": shadow, "ao": ao,
-            "shadow_polygon": [_hull(a, b) for a, b in zip(near, far)]}
+    # the same sweep of the world box: each hull holds the shadow region, keep the smaller
+    sweep = np.outer(length, toward)[:, None, :]
+    box_near = _box_rects(scene.camera, lo, hi, width, height, clip=False)
+    box_far = _box_rects(scene.camera, lo - sweep[:, 0], hi - sweep[:, 0], width, height, clip=False)
+    polygons = [min((_hull(a, b), _hull(c, d)), key=_area)
+                for a, b, c, d in zip(near, far, box_near, box_far)]
+    return {"primary": primary, "shadow": shadow, "ao": ao, "shadow_polygon": polygons}
 
 
-def _box_rects(camera, lo: np.ndarray, hi: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Screen rectangles (NDC, clipped, padded) of world boxes: their corners' projections'
-    bounds, or the whole screen for a box reaching behind the eye."""
+def _area(poly: np.ndarray) -> float:
+    """Rough on-screen area of a polygon (vertices clamped to the screen): which of two
+    conservative outlines to draw."""
+    if len(poly) < 3:
+        return 0.0
+    x, y = np.clip(poly[:, 0], -1, 1), np.clip(poly[:, 1], -1, 1)
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def _box_rects(camera, lo: np.ndarray, hi: np.ndarray, width: int, height: int,
+               clip: bool = True) -> np.ndarray:
+    """Screen rectangles (NDC, padded) of world boxes: their corners' projections' bounds, or
+    the whole screen for a box reaching behind the eye (clip=False: not clipped to the screen)."""
     f, r, u = camera.basis()
     corners = np.stack([np.where(np.array(bits, bool), hi, lo)
                         for bits in np.ndindex(2, 2, 2)], axis=1)          # (n, 8, 3)
@@ -445,7 +462,7 @@ def _box_rects(camera, lo: np.ndarray, hi: np.ndarray, width: int, height: int) 
     out = np.stack([x.min(1) - 4.0 / width, y.min(1) - 4.0 / height,
                     x.max(1) + 4.0 / width, y.max(1) + 4.0 / height], axis=1)
     out[full] = (-1.0, -1.0, 1.0, 1.0)
-    return np.clip(out, -1.0, 1.0)
+    return np.clip(out, -1.0, 1.0) if clip else out
 
 
 def _intersect_rects(a: np.ndarray, b: np.ndarray) -> np.ndarray:

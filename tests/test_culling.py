@@ -191,16 +191,8 @@ def in_polygon(poly, pts):
     return ok
 
 
-def test_rectangles_hold_every_point_a_pass_can_shade():
-    """Points inside each shape's bounding sphere and world box (primary), within the occlusion
-    reach of those (ao), and points of its bounding sphere swept away from the light through
-    the scene's bound (shadow) project inside the pass's rectangle, and the swept ones inside the
-    shadow pass's polygon."""
-    rng = np.random.default_rng(0)
-    scene = lattice(3, spacing=2.0)
-    scene.camera = Camera(position=(3.0, 2.5, -5.5))            # close: some spheres near the eye
-    scene.light = Light(direction=(0.3, -0.8, 0.52))
-    w, h = 320, 200
+def check_rectangles(scene, w=320, h=200, seed=0):
+    rng = np.random.default_rng(seed)
     rects = codegen.impostor_rects(scene, w, h)
     dirs = rng.normal(size=(400, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
@@ -213,8 +205,7 @@ def test_rectangles_hold_every_point_a_pass_can_shade():
         solid = np.clip(c + dirs * rad * rng.uniform(0, 1, (400, 1)), lo, hi)
         for name, pts in (("primary", solid),
                           ("ao", solid + dirs[::-1] * codegen.AO_REACH * rng.uniform(0, 1, (400, 1))),
-                          ("shadow", c + dirs * rad * rng.uniform(0, 1, (400, 1))
-                           - np.outer(rng.uniform(0, 2 * br, 400), toward))):
+                          ("shadow", solid - np.outer(rng.uniform(0, 2 * br, 400), toward))):
             if name == "shadow":   # only points inside the scene's bound can be hit points
                 pts = pts[np.linalg.norm(pts - (bx, by, bz), axis=1) <= br]
             ndc, z = project(scene.camera, pts, w, h)
@@ -223,6 +214,24 @@ def test_rectangles_hold_every_point_a_pass_can_shade():
             if name == "shadow":
                 ok = in_polygon(rects["shadow_polygon"][i], ndc) | (np.abs(ndc) > 1).any(1) | (z <= 0)
                 assert ok.all(), ("shadow polygon", i)
+
+
+def test_rectangles_hold_every_point_a_pass_can_shade():
+    """Points inside each shape's bounding sphere and world box (primary), within the occlusion
+    reach of those (ao), and those swept away from the light through the scene's bound (shadow)
+    project inside the pass's rectangle, and the swept ones inside the shadow pass's polygon."""
+    scene = lattice(3, spacing=2.0)
+    scene.camera = Camera(position=(3.0, 2.5, -5.5))            # close: some spheres near the eye
+    scene.light = Light(direction=(0.3, -0.8, 0.52))
+    check_rectangles(scene)
+
+
+def test_shadow_region_of_a_shape_at_the_edge_of_the_scene():
+    """Light along the edge of the scene's bound: a shadow ray from deep inside the bound passes
+    a shape near its rim after a longer chord than the shape's centre has."""
+    scene = Scene([Shape.of(2, slots={"a": 9.0}), Shape.of(2, slots={"a": 0.5}, position=(0, 9.5, 0))],
+                  camera=Camera(position=(0.0, 12.0, -30.0)), light=Light(direction=(1.0, -0.05, 0.0)))
+    check_rectangles(scene, seed=1)
 
 
 def test_a_sphere_off_screen_gets_an_empty_rectangle():
