@@ -176,6 +176,17 @@ def test_decimation_hits_the_budget_and_reports_its_cost(sphere_mesh):
     assert r["volume"] == pytest.approx(4 / 3 * math.pi, rel=0.02)
 
 
+def test_decimation_keeps_a_closed_mesh_closed():
+    """The quadric decimator can open a mesh depending on face order (the bottle at 128 -> 5000
+    does in the order marching cubes gives); other orders are tried until it stays closed."""
+    from sdfcore.csvio import read_scene
+    m = mesh_scene(read_scene("examples/bottle.csv"), resolution=128, triangles=5000,
+                   measure=True)
+    r = m.metadata["report"]
+    assert r["triangles"] <= 5000 and r["decimation"]["tries"] >= 1
+    assert r["watertight"] and r["winding_consistent"] and r["outward"]
+
+
 def _box_edge_points(half=1.0, rotation=BOX_ROT, per_edge=40):
     from sdfcore.scene import euler_matrix
     rot = euler_matrix(rotation)

@@ -42,12 +42,29 @@ def _cpu(times, stage):
     cpu["last"] = now
 
 
+DECIMATION_TRIES = 4      # face orders tried when the quadric decimator leaves the mesh open
+
+
 def _decimate(vertices, faces, budget: int):
+    """(vertices, faces, tries): quadric decimation to `budget` triangles.
+
+    fast_simplification can leave non-manifold edges at small budgets, depending only on the
+    order of the faces it is given (the bottle at 128 -> 5000: open for two of four orders, the
+    previous mesher's output included). For a closed input, other fixed orders are tried until
+    the result is closed too; the last try is kept either way, and the report says so.
+    """
     import fast_simplification
-    v, f = fast_simplification.simplify(np.ascontiguousarray(vertices, np.float64),
-                                        np.ascontiguousarray(faces, np.int64),
-                                        target_count=int(budget))
-    return np.asarray(v, float), np.asarray(f, np.int64)
+    vertices = np.ascontiguousarray(vertices, np.float64)
+    faces = np.ascontiguousarray(faces, np.int64)
+    closed = quality.topology(vertices, faces)["watertight"]
+    for attempt in range(DECIMATION_TRIES):
+        order = (np.arange(len(faces)) if attempt == 0 else
+                 np.random.default_rng(attempt).permutation(len(faces)))
+        v, f = fast_simplification.simplify(vertices, faces[order], target_count=int(budget))
+        v, f = np.asarray(v, float), np.asarray(f, np.int64)
+        if not closed or quality.topology(v, f)["watertight"]:
+            break
+    return v, f, attempt + 1
 
 
 def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=False,
@@ -115,10 +132,11 @@ def _build(field, scene, resolution, voxel, triangles, sharp, bounds, measure, p
             _stage(progress, cancel, 0.7, f"decimating to {int(triangles)} triangles")
             t = time.perf_counter()
             n_before = len(faces)
-            vertices, faces = _decimate(vertices, faces, int(triangles))
+            vertices, faces, tries = _decimate(vertices, faces, int(triangles))
             times["decimate"] = time.perf_counter() - t
             _cpu(times, "decimate")
-            report["decimation"] = {"budget": int(triangles), "triangles_before": int(n_before)}
+            report["decimation"] = {"budget": int(triangles), "triangles_before": int(n_before),
+                                    "tries": tries}
             if before:
                 report["decimation"]["before"] = before
         _stage(progress, cancel, 0.8, "colours and normals")

@@ -136,30 +136,33 @@ def _loops(nxt: dict[int, int]) -> list[list[int]]:
 CENTRE = 12       # the extra vertex of a loop that needs one
 
 
-def _triangulate(loop: list[int]) -> list[tuple[int, int, int]]:
+# chord lengths between edge midpoints, and whether two edges share a side-0 face
+_CHORD = np.linalg.norm(EDGE_MID[:, None] - EDGE_MID[None], axis=-1)
+_SIDE0 = np.array([[any(f % 2 == 0 for f in _FACES_OF_EDGE[a] & _FACES_OF_EDGE[b])
+                    for b in range(12)] for a in range(12)])
+
+
+@lru_cache(maxsize=None)
+def _triangulate(loop: tuple[int, ...]) -> list[tuple[int, int, int]]:
     """Minimum total chord length triangulation, chords across faces allowed only on side-1
     faces (see module doc); a fan around CENTRE where there is none."""
     n = len(loop)
     if n == 3:
-        return [tuple(loop)]
-
-    def chord(i, j):
-        if (j - i) % n in (1, n - 1):
-            return 0.0
-        if any(f % 2 == 0 for f in _FACES_OF_EDGE[loop[i]] & _FACES_OF_EDGE[loop[j]]):
-            return np.inf
-        return float(np.linalg.norm(EDGE_MID[loop[i]] - EDGE_MID[loop[j]]))
-
+        return [loop]
+    chord = np.zeros((n, n))
+    for i in range(n):
+        for j in range(n):
+            if (j - i) % n not in (0, 1, n - 1):
+                chord[i, j] = np.inf if _SIDE0[loop[i], loop[j]] else _CHORD[loop[i], loop[j]]
     cost = np.zeros((n, n))
     best = np.full((n, n), -1)
     for span in range(2, n):
         for i in range(n - span):
             j = i + span
-            cost[i, j] = np.inf
-            for k in range(i + 1, j):
-                c = cost[i, k] + cost[k, j] + chord(i, k) + chord(k, j)
-                if c < cost[i, j]:
-                    cost[i, j], best[i, j] = c, k
+            k = np.arange(i + 1, j)
+            c = cost[i, k] + cost[k, j] + chord[i, k] + chord[k, j]
+            m = int(np.argmin(c))
+            cost[i, j], best[i, j] = c[m], k[m]
     if not np.isfinite(cost[0, n - 1]):
         return [(loop[i], loop[(i + 1) % n], CENTRE) for i in range(n)]
     out = []
@@ -182,7 +185,7 @@ def triangles(case: int, joined: set[int] = frozenset()) -> list[tuple[int, int,
     for loop in _loops(_segments(case, set(joined))):
         # the loop runs counter-clockwise around the inside seen from outside the cube, which
         # makes its right-hand normal point into the solid: reverse it
-        out += [(a, c, b) for a, b, c in _triangulate(loop)]
+        out += [(a, c, b) for a, b, c in _triangulate(tuple(loop))]
     return out
 
 
@@ -199,29 +202,26 @@ class Table:
 
 @lru_cache(maxsize=1)
 def table() -> Table:
-    rows = {}
+    variants, row_variant = [], np.empty(256 * 64, np.int64)
     for case in range(256):
         amb = ambiguous_faces(case)
+        first = len(variants)
         for m in range(1 << len(amb)):
-            joined = frozenset(f for i, f in enumerate(amb) if m >> i & 1)
-            rows[case, joined] = triangles(case, joined)
-    width = 3 * max(len(t) for t in rows.values())
-    count = np.zeros(256 * 64, np.int8)
-    edges = np.zeros((256 * 64, width), np.int8)
-    centre = np.zeros((256 * 64, 12), bool)
-    ambiguous = np.zeros(256, bool)
-    for case in range(256):
-        amb = ambiguous_faces(case)
-        ambiguous[case] = bool(amb)
-        for bits in range(64):
-            tris = rows[case, frozenset(f for f in amb if bits >> f & 1)]
-            row = case * 64 + bits
-            count[row] = len(tris)
-            if tris:
-                flat = np.array(tris).reshape(-1)
-                edges[row, :len(flat)] = flat
-                if (flat == CENTRE).any():
-                    centre[row, flat[flat != CENTRE]] = True
+            variants.append(triangles(case, frozenset(f for i, f in enumerate(amb) if m >> i & 1)))
+        for bits in range(64):           # variant m holds bit i for the i-th ambiguous face
+            m = sum(1 << i for i, f in enumerate(amb) if bits >> f & 1)
+            row_variant[case * 64 + bits] = first + m
+    width = 3 * max(len(t) for t in variants)
+    v_count = np.array([len(t) for t in variants], np.int8)
+    v_edges = np.zeros((len(variants), width), np.int8)
+    v_centre = np.zeros((len(variants), 12), bool)
+    for i, tris in enumerate(variants):
+        if tris:
+            flat = np.array(tris).reshape(-1)
+            v_edges[i, :len(flat)] = flat
+            if (flat == CENTRE).any():
+                v_centre[i, flat[flat != CENTRE]] = True
+    ambiguous = np.array([bool(ambiguous_faces(case)) for case in range(256)])
     inside = (np.arange(256)[:, None] >> np.arange(8)[None]) & 1
     cut = inside[:, EDGE_LO] != inside[:, EDGE_HI]
-    return Table(count, edges, centre, ambiguous, cut)
+    return Table(v_count[row_variant], v_edges[row_variant], v_centre[row_variant], ambiguous, cut)
