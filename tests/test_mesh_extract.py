@@ -107,3 +107,18 @@ def test_samples_exactly_on_the_surface_are_merged():
     edges = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), 1),
                       axis=0)
     assert len(v) - len(edges) + len(f) == 2          # still one sphere
+
+
+def test_a_surface_through_the_grid_faces_is_open_but_welded():
+    """A tilted plane reaches the grid's upper faces, where the voxel that would own an edge
+    lies outside the grid: those vertices are numbered by (sample, axis) instead."""
+    from skimage.measure import marching_cubes
+    (x, y, z), h = axes(20)
+    field = 0.3 * x + 0.5 * y + z - 0.1
+    v, f = mesh_volume(field, h=h)
+    t = topology(v, f)
+    assert t["winding_consistent"] and not t["watertight"]
+    assert len(np.unique(np.round(v, 9), axis=0)) == len(v)
+    sv, sf, _, _ = marching_cubes(field.astype(np.float32), 0.0)
+    assert (len(v), len(f)) == (len(sv), len(sf))
+    assert t["area"] == pytest.approx(topology(sv * h - 1.3, sf)["area"], rel=1e-6)

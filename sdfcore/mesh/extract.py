@@ -5,8 +5,9 @@ diagonal, the asymptotic decider's answer (the bilinear saddle is inside exactly
 pair's |product| exceeds the outside pair's) pick a row of ``mc_table``. A face's decision uses
 only that face's four values, so the two voxels sharing it agree and the mesh is closed.
 
-Vertices are numbered by the grid edge they lie on (the sample at its lower end and its axis), so
-every voxel around an edge refers to the same vertex: the mesh is welded without any search by
+Vertices are numbered by the grid edge they lie on (edge 0, 4 or 8 of the surface voxel at its
+lower end; the sample at that end and the axis where that voxel lies past the grid), so every
+voxel around an edge refers to the same vertex: the mesh is welded without any search by
 distance. A vertex that lands exactly on a sample (a value of exactly 0) is merged with the
 others there and triangles that collapse are dropped.
 """
@@ -52,28 +53,43 @@ def marching_cubes_band(band: Band, progress=None, cancel=None):
     if progress:
         progress(0.3, f"marching cubes: {n} voxels")
 
-    # one vertex per cut grid edge, numbered through a flag array over (sample, axis)
     flat = np.flatnonzero(tb.cut[case])                            # voxel * 12 + edge
     r, e = flat // 12, flat % 12
     lo = corner_rows[r * 8 + mc.EDGE_LO[e]]
-    key = lo * 3 + mc.EDGE_AXIS[e]
-    used = np.zeros(3 * len(band.values), bool)
-    used[key] = True
-    number = np.cumsum(used, dtype=np.int64) - 1
-    vid = number[key]
-    n_vertices = int(number[-1]) + 1
-    per_voxel = np.full(n * 13, -1, np.int64)
-    per_voxel[r * 13 + e] = vid
-    # each vertex computed once, from any one voxel that refers to it
-    one = np.empty(n_vertices, np.int64)
-    one[vid] = np.arange(len(vid))
-    r1, e1, lo1 = r[one], e[one], lo[one]
-    hi1 = corner_rows[r1 * 8 + mc.EDGE_HI[e1]]
+    # a cut edge is edge 0, 4 or 8 (along x, y, z from corner 0) of the voxel whose corner 0 is
+    # its lower end; that voxel is a surface voxel unless it lies past the grid's upper faces
+    first_of = np.full(len(band.values), -1, np.int64)
+    first_of[band.corners[:, 0]] = np.arange(n)
+    canonical = first_of[lo]
+    if np.all(canonical >= 0):
+        own = tb.cut[case][:, [0, 4, 8]].reshape(-1)                  # (N * 3,)
+        number = np.cumsum(own, dtype=np.int64) - 1
+        vid = number[canonical * 3 + mc.EDGE_AXIS[e]]
+        mine = np.flatnonzero(own)
+        r1, axis1 = mine // 3, mine % 3
+        n_vertices = len(mine)
+        lo1 = band.corners[r1, 0]
+        hi1 = band.corners[r1, 1 << axis1]
+        coords = band.voxels[r1].astype(np.float64)
+    else:                # the surface reaches the grid's upper faces: number (sample, axis) pairs
+        key = lo * 3 + mc.EDGE_AXIS[e]
+        used = np.zeros(3 * len(band.values), bool)
+        used[key] = True
+        number = np.cumsum(used, dtype=np.int64) - 1
+        vid = number[key]
+        n_vertices = int(number[-1]) + 1
+        one = np.empty(n_vertices, np.int64)          # each vertex from one voxel that uses it
+        one[vid] = np.arange(len(vid))
+        r1, e1, lo1 = r[one], e[one], lo[one]
+        axis1 = mc.EDGE_AXIS[e1]
+        hi1 = corner_rows[r1 * 8 + mc.EDGE_HI[e1]]
+        coords = (band.voxels[r1] + mc.CORNERS[mc.EDGE_LO[e1]]).astype(np.float64)
     v0 = band.values[lo1].astype(np.float64)
     v1 = band.values[hi1].astype(np.float64)
     t = v0 / (v0 - v1)
-    coords = (band.voxels[r1] + mc.CORNERS[mc.EDGE_LO[e1]]).astype(np.float64)
-    coords[np.arange(n_vertices), mc.EDGE_AXIS[e1]] += t
+    coords[np.arange(n_vertices), axis1] += t
+    per_voxel = np.full(n * 13, -1, np.int64)
+    per_voxel[r * 13 + e] = vid
     per_voxel = per_voxel.reshape(n, 13)
 
     # loops that need an extra vertex: at the mean of their edges' vertices
