@@ -18,11 +18,22 @@ def _hard_or_smooth(hard_d, hard_t, smooth_d, smooth_t, k):
     return torch.where(hard, hard_d, smooth_d), torch.where(hard, hard_t, smooth_t)
 
 
+def _plainly_hard(k) -> bool:
+    """One blend width, known to be 0 and not being optimised: the smooth branch would be computed
+    only to be thrown away (10x the cost of the min/max), so skip it. Same values either way."""
+    if isinstance(k, (int, float)):
+        return k <= 0.0
+    return k.numel() == 1 and not k.requires_grad and float(k) <= 0.0
+
+
 def _safe_k(k: Tensor) -> Tensor:
     return torch.where(k <= 0.0, torch.ones_like(k), k)
 
 
 def opUnion(acc: Tensor, d: Tensor, k: Tensor):
+    if _plainly_hard(k):
+        acc, d = torch.broadcast_tensors(acc, d)
+        return torch.minimum(acc, d), (d < acc).to(d.dtype)
     acc, d, k = torch.broadcast_tensors(acc, d, k)
     ks = _safe_k(k)
     h = clamp(0.5 + 0.5 * (acc - d) / ks, 0.0, 1.0)
@@ -31,6 +42,9 @@ def opUnion(acc: Tensor, d: Tensor, k: Tensor):
 
 
 def opIntersect(acc: Tensor, d: Tensor, k: Tensor):
+    if _plainly_hard(k):
+        acc, d = torch.broadcast_tensors(acc, d)
+        return torch.maximum(acc, d), (d > acc).to(d.dtype)
     acc, d, k = torch.broadcast_tensors(acc, d, k)
     ks = _safe_k(k)
     h = clamp(0.5 + 0.5 * (d - acc) / ks, 0.0, 1.0)
@@ -39,6 +53,9 @@ def opIntersect(acc: Tensor, d: Tensor, k: Tensor):
 
 
 def opSubtract(acc: Tensor, d: Tensor, k: Tensor):
+    if _plainly_hard(k):
+        acc, d = torch.broadcast_tensors(acc, d)
+        return torch.maximum(acc, -d), (-d > acc).to(d.dtype)
     acc, d, k = torch.broadcast_tensors(acc, d, k)
     ks = _safe_k(k)
     h = clamp(0.5 + 0.5 * (-d - acc) / ks, 0.0, 1.0)
@@ -47,6 +64,9 @@ def opSubtract(acc: Tensor, d: Tensor, k: Tensor):
 
 
 def opSubtractReversed(acc: Tensor, d: Tensor, k: Tensor):
+    if _plainly_hard(k):
+        acc, d = torch.broadcast_tensors(acc, d)
+        return torch.maximum(-acc, d), (d > -acc).to(d.dtype)
     acc, d, k = torch.broadcast_tensors(acc, d, k)
     ks = _safe_k(k)
     h = clamp(0.5 + 0.5 * (d + acc) / ks, 0.0, 1.0)

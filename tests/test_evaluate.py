@@ -85,3 +85,19 @@ def test_empty_scene_is_far_everywhere():
     d, c = evaluate(Scene([]), np.zeros((5, 3)))
     assert (d >= 999).all() and np.allclose(c, 1)
     assert math.isfinite(d.sum())
+
+
+def test_hard_operation_shortcut_gives_the_general_paths_values():
+    # k = 0 not being optimised skips the smooth branch; values must be those of the full path
+    import torch
+    from sdfcore import ops_torch
+    gen = torch.Generator().manual_seed(3)
+    acc, d = torch.randn(4096, generator=gen), torch.randn(4096, generator=gen)
+    for name in ("opUnion", "opIntersect", "opSubtract", "opSubtractReversed"):
+        fn = getattr(ops_torch, name)
+        general = fn(acc, d, torch.zeros((), requires_grad=True))
+        for k in (0.0, torch.tensor(0.0)):
+            fast = fn(acc, d, k)
+            assert torch.equal(fast[0], general[0].detach()), name
+            assert torch.equal(fast[1], general[1].detach()), name
+        assert int((general[1] > 0.5).sum()) not in (0, 4096)     # both sides taken
