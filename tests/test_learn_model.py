@@ -10,11 +10,14 @@ from sdfcore.learn import strata
 from sdfcore.learn.model_io import DEFAULT_WEIGHTS, load_model
 
 # (stratum, scenes, {metric: minimum mean})
-# measured with the shipped weights (llvmpipe, this VM): 1 shape: type 0.60, vol IoU 0.44,
-# input-view silhouette IoU 0.64; 2-4 with ops: input-view 0.61, novel-view 0.55
+# measured with the shipped weights (llvmpipe, this VM) on these exact scenes: 1 shape: type
+# 0.90, exact count 1.00, vol IoU 0.52, input-view silhouette IoU 0.76, novel-view 0.67;
+# 2-4 with ops: input-view 0.61, novel-view 0.55, count of the shapes the image shows 0.81
+# (the previous weights: 1 shape type 0.60, count 0.60, vol IoU 0.44, input-view 0.64)
 THRESHOLDS = (
-    ("1 shape", 20, {"type_acc": 0.45, "vol_iou": 0.33, "input_iou": 0.52}),
-    ("2-4 with ops", 16, {"input_iou": 0.50, "novel_iou": 0.44}),
+    ("1 shape", 20, {"type_acc": 0.80, "count_exact": 0.90, "vol_iou": 0.45, "input_iou": 0.68,
+                     "novel_iou": 0.60}),
+    ("2-4 with ops", 16, {"input_iou": 0.52, "novel_iou": 0.47, "count_shown": 0.65}),
 )
 
 
@@ -22,7 +25,7 @@ def test_shipped_weights_load_and_are_small():
     model, meta = load_model()
     assert DEFAULT_WEIGHTS.stat().st_size <= 20 * 2 ** 20
     assert model.cfg.slots >= 8 and len(model.cfg.types) == 17
-    assert "train_config" in meta
+    assert "train_config" in meta and model.cfg.pos_target == "centroid"
 
 
 @pytest.mark.parametrize("name,count,minimum", THRESHOLDS)
