@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import codegen
+from . import codegen, deferred_codegen
 from .scene import EMPTY, Scene
 
 _CONTEXT = None
@@ -64,7 +64,7 @@ def culling_pays(ctx) -> bool:
 
 
 def deferred_default() -> bool:
-    """Draw eligible scenes shape by shape (codegen.deferred_eligible); SDFNET_DEFERRED=0 not."""
+    """Draw eligible scenes shape by shape (deferred_codegen.deferred_eligible); SDFNET_DEFERRED=0 not."""
     return os.environ.get("SDFNET_DEFERRED", "1") not in ("0", "false", "no")
 
 
@@ -199,7 +199,7 @@ class Renderer:
         depth) and honour the framebuffer's scissor (the editor's bands)."""
         failed = None
         spheres = codegen.shape_spheres(scene)
-        if self.deferred and codegen.deferred_eligible(scene, spheres):
+        if self.deferred and deferred_codegen.deferred_eligible(scene, spheres):
             try:
                 self._draw_deferred(scene, fbo, width, height, spheres)
                 return scene
@@ -223,10 +223,10 @@ class Renderer:
         if key in self._failed:             # do not retry a broken program every frame
             raise ShaderError(self._failed[key])
         if key not in self._programs:
-            vertex = {"sky": codegen.VERTEX_SOURCE, "resolve": codegen.TILES_VERTEX,
-                      "shadow": codegen.POLYGON_VERTEX}.get(pass_name, codegen.IMPOSTOR_VERTEX)
+            vertex = {"sky": codegen.VERTEX_SOURCE, "resolve": deferred_codegen.TILES_VERTEX,
+                      "shadow": deferred_codegen.POLYGON_VERTEX}.get(pass_name, deferred_codegen.IMPOSTOR_VERTEX)
             try:
-                prog = self.ctx.program(vertex_shader=vertex, fragment_shader=codegen.deferred_source(
+                prog = self.ctx.program(vertex_shader=vertex, fragment_shader=deferred_codegen.deferred_source(
                     pass_name, index, capacity))
             except Exception as e:  # noqa: BLE001 - moderngl raises a plain Error with the log
                 self._failed[key] = str(e)
@@ -259,9 +259,9 @@ class Renderer:
         import moderngl
         ctx = self.ctx
         shapes = scene.visible_shapes()
-        capacity = codegen.deferred_capacity(len(shapes))
+        capacity = deferred_codegen.deferred_capacity(len(shapes))
         programs = {(p, s.index): self.deferred_program(p, s.index, capacity)
-                    for p in codegen.DEFERRED_PASSES for s in shapes}
+                    for p in deferred_codegen.DEFERRED_PASSES for s in shapes}
         resolve, sky = self.deferred_program("resolve")[0], self.deferred_program("sky")
         g = self._targets(width, height)
         samplers = {"u_gnormal": g.normal, "u_gdata": g.data, "u_galbedo": g.albedo,
@@ -279,13 +279,13 @@ class Renderer:
         fbo.viewport = (0, 0, width, height)
         sky[1].render(vertices=3)                   # the whole band; shapes' tiles follow
 
-        rects = codegen.impostor_rects(scene, width, height, spheres)
-        tiles = codegen.covered_tiles(rects["primary"], width, height)
+        rects = deferred_codegen.impostor_rects(scene, width, height, spheres)
+        tiles = deferred_codegen.covered_tiles(rects["primary"], width, height)
         x, y, w, h = fbo.scissor
         band = _intersect((x, y, w, h), (0, 0, width, height))
         if tiles.any():
             rows, cols = np.nonzero(tiles)
-            t = codegen.TILE
+            t = deferred_codegen.TILE
             covered = (int(cols.min()) * t, int(rows.min()) * t,
                        (int(cols.max()) + 1) * t - int(cols.min()) * t,
                        (int(rows.max()) + 1) * t - int(rows.min()) * t)
@@ -325,7 +325,7 @@ class Renderer:
                 prog["u_rect"].value = (x0, y0, x1, y1)
                 vao.render(moderngl.TRIANGLE_STRIP, vertices=4)
 
-        vbo = ctx.buffer(codegen.tile_vertices(tiles, width, height).tobytes())
+        vbo = ctx.buffer(deferred_codegen.tile_vertices(tiles, width, height).tobytes())
         vao = ctx.vertex_array(resolve, [(vbo, "2f", "in_pos")])
         try:
             g.clearable.scissor = band

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from sdfcore import codegen
+from sdfcore import codegen, deferred_codegen
 from sdfcore import primitives as prims
 from sdfcore.render import Renderer
 from sdfcore.scene import Camera, Light, Op, Scene, Shape
@@ -59,7 +59,7 @@ def test_deferred_draws_the_single_pass_picture(gl_ctx, make, shading):
     scene = make()
     scene.settings.shadows = scene.settings.ambient_occlusion = shading == "full"
     scene.settings.original_look = shading == "original"
-    assert codegen.deferred_eligible(scene)
+    assert deferred_codegen.deferred_eligible(scene)
     single, deferred, both, diff = compare(gl_ctx, scene)
     assert single.mask.sum() > 1500
     assert (single.mask != deferred.mask).sum() <= 4
@@ -104,7 +104,7 @@ def test_scenes_the_deferred_path_cannot_draw_exactly_take_the_single_pass(gl_ct
         scene.shapes.append(Shape.of(8, position=(0, -2, 0)))
     else:
         scene.shapes[4].op = Op.SUBTRACT if change == "subtract" else Op.INTERSECT
-    assert not codegen.deferred_eligible(scene)
+    assert not deferred_codegen.deferred_eligible(scene)
     single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, 96, 64)
     default = Renderer(gl_ctx, cull=False).render(scene, 96, 64)
     assert np.array_equal(single.colour, default.colour)
@@ -112,13 +112,13 @@ def test_scenes_the_deferred_path_cannot_draw_exactly_take_the_single_pass(gl_ct
 
 def test_eligibility_ignores_hidden_shapes(gl_ctx):
     scene = overlapping()
-    assert codegen.deferred_eligible(scene)
+    assert deferred_codegen.deferred_eligible(scene)
     scene.shapes[2].blend = 0.5
-    assert not codegen.deferred_eligible(scene)
+    assert not deferred_codegen.deferred_eligible(scene)
     scene.shapes[2].visible = False
-    assert codegen.deferred_eligible(scene)
+    assert deferred_codegen.deferred_eligible(scene)
     empty = Scene([])
-    assert codegen.deferred_eligible(empty)                 # the sky pass alone
+    assert deferred_codegen.deferred_eligible(empty)                 # the sky pass alone
     sky = Renderer(gl_ctx, deferred=True).render(empty, 40, 30)
     assert np.array_equal(sky.colour, Renderer(gl_ctx, deferred=False).render(empty, 40, 30).colour)
     assert not sky.mask.any()
@@ -158,8 +158,8 @@ def test_bands_drawn_through_a_scissor_make_the_whole_picture(gl_ctx):
 
 def test_a_deferred_compile_failure_falls_back_to_the_single_pass(gl_ctx, monkeypatch):
     scene = overlapping()
-    real = codegen.deferred_source
-    monkeypatch.setattr(codegen, "deferred_source",
+    real = deferred_codegen.deferred_source
+    monkeypatch.setattr(deferred_codegen, "deferred_source",
                         lambda *a, **k: real(*a, **k).replace("void main() {", "void main() { oops;"))
     r = Renderer(gl_ctx, deferred=True)
     res = r.render(scene, 96, 64)
@@ -193,7 +193,7 @@ def in_polygon(poly, pts):
 
 def check_rectangles(scene, w=320, h=200, seed=0):
     rng = np.random.default_rng(seed)
-    rects = codegen.impostor_rects(scene, w, h)
+    rects = deferred_codegen.impostor_rects(scene, w, h)
     dirs = rng.normal(size=(400, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     toward = -np.asarray(scene.light.direction) / np.linalg.norm(scene.light.direction)
@@ -204,7 +204,7 @@ def check_rectangles(scene, w=320, h=200, seed=0):
         # where the shape can be: inside both its bounding sphere and its world box
         solid = np.clip(c + dirs * rad * rng.uniform(0, 1, (400, 1)), lo, hi)
         for name, pts in (("primary", solid),
-                          ("ao", solid + dirs[::-1] * codegen.AO_REACH * rng.uniform(0, 1, (400, 1))),
+                          ("ao", solid + dirs[::-1] * deferred_codegen.AO_REACH * rng.uniform(0, 1, (400, 1))),
                           ("shadow", solid - np.outer(rng.uniform(0, 2 * br, 400), toward))):
             if name == "shadow":   # only points inside the scene's bound can be hit points
                 pts = pts[np.linalg.norm(pts - (bx, by, bz), axis=1) <= br]
@@ -238,6 +238,6 @@ def test_a_sphere_off_screen_gets_an_empty_rectangle():
     scene = Scene([Shape.of(2, slots={"a": 0.5}, position=(0, 0, 0)),
                    Shape.of(2, slots={"a": 0.5}, position=(40, 0, 0))],
                   camera=Camera(position=(0, 0, -5)))
-    rects = codegen.impostor_rects(scene, 100, 100)["primary"]
+    rects = deferred_codegen.impostor_rects(scene, 100, 100)["primary"]
     assert rects[0, 0] < rects[0, 2] and rects[0, 1] < rects[0, 3]
     assert rects[1, 0] >= rects[1, 2]                             # clipped away: not drawn

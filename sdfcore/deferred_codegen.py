@@ -1,0 +1,233 @@
+"""GLSL and screen regions for the deferred renderer: hard-union scenes drawn one shape per draw.
+
+llvmpipe never skips the body of an ``if`` (measured: bench/render.py --branching), so culling
+inside one shader only adds tests; the rasteriser does skip pixels. A hard union is a per-pixel
+nearest hit, i.e. a depth test, so each shape is drawn over the screen rectangle of its bounds,
+marching that shape alone (``shaders/deferred.glsl``); shadow and occlusion passes combine the
+shapes with MIN blending, and the resolve pass shades only the tiles some shape touches.
+``render.Renderer._draw_deferred`` drives the passes; ``codegen`` keeps the single-pass shader.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import primitives as prims
+from .codegen import GLSL_VERSION, _slot, scene_bound, select, shader_text, shape_spheres
+from .scene import Op, Scene
+
+IMPOSTOR_VERTEX = GLSL_VERSION + """
+uniform vec4 u_rect;   // normalised device coordinates (x0, y0, x1, y1)
+void main() {
+    // a triangle strip over the rectangle: corner bits of the vertex index
+    vec2 c = vec2(gl_VertexID & 1, gl_VertexID >> 1);
+    gl_Position = vec4(mix(u_rect.xy, u_rect.zw, c), 0.0, 1.0);
+}
+"""
+POLYGON_VERTEX = GLSL_VERSION + """
+uniform vec2 u_polygon[8];   // a convex polygon (NDC), drawn as a triangle fan
+void main() { gl_Position = vec4(u_polygon[gl_VertexID], 0.0, 1.0); }
+"""
+TILES_VERTEX = GLSL_VERSION + """
+in vec2 in_pos;        // corners of screen tiles, normalised device coordinates
+void main() { gl_Position = vec4(in_pos, 0.0, 1.0); }
+"""
+DEFERRED_PASSES = ("primary", "shadow", "ao")
+TILE = 32                       # pixels: the resolve pass shades the tiles shapes touch
+DEFERRED_MAX_SHAPES = 448       # 448 x 144 bytes fits the 64 KiB uniform block every driver has
+AO_REACH = 0.67                 # deferred.glsl: the last occlusion tap lies 0.62 along the normal
+
+
+def deferred_eligible(scene: Scene, spheres=None) -> bool:
+    """A scene the deferred path draws exactly: bounded shapes folded by hard unions only.
+
+    The first hit of a hard union is the nearest first hit of its shapes, and its distance the
+    minimum of theirs, so each shape can be drawn on its own. Blends are uniforms (k = 0 is
+    checked per frame), so a smooth blend switches to the single-pass shader without a compile
+    of this path.
+    """
+    shapes = scene.visible_shapes()
+    if len(shapes) > DEFERRED_MAX_SHAPES:
+        return False                # (no shapes: the deferred sky pass alone, the cheapest frame)
+    if not all(s.op == Op.UNION and s.blend == 0 for s in shapes):
+        return False
+    return all(math.isfinite(r) for _, r in spheres or shape_spheres(scene))
+
+
+def deferred_capacity(n: int) -> int:
+    """The uniform array size of the deferred programs: a few sizes, so programs are shared."""
+    return min(DEFERRED_MAX_SHAPES, 64 * max(1, -(-n // 64)))
+
+
+def deferred_source(pass_name: str, index: int | None = None, capacity: int = 64) -> str:
+    """Fragment source of one deferred pass: for shape type `index`, or the resolve pass."""
+    head = GLSL_VERSION + "precision highp float;\n"
+    if pass_name in ("resolve", "sky"):
+        return head + f"#define PASS_{pass_name.upper()}\n" + shader_text("deferred.glsl")
+    if pass_name not in DEFERRED_PASSES:
+        raise ValueError(f"unknown deferred pass {pass_name!r}: one of {DEFERRED_PASSES}, "
+                         "resolve or sky")
+    p = prims.get(index)
+    args = ", ".join(["q"] + [_slot("u_index", sl.index) for sl in p.slots])
+    return (head + f"#define PASS_{pass_name.upper()}\n" + select({p.fn}) + "\n"
+            "struct ShapeData { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; };\n"
+            f"layout(std140) uniform Shapes {{ ShapeData u_shapes[{capacity}]; }};\n"
+            "uniform int u_index;\n"
+            f"float mapD(vec3 p) {{\n    vec3 q = (u_shapes[u_index].inv * vec4(p, 1.0)).xyz;\n"
+            f"    return {p.fn}({args});\n}}\n\n" + shader_text("deferred.glsl"))
+
+
+def _sphere_rects(camera, centres: np.ndarray, radii: np.ndarray, width: int, height: int,
+                  clip: bool = True):
+    """Screen rectangles (NDC x0, y0, x1, y1) holding each sphere's projection, a little padded.
+
+    The projection's extent along screen x is bounded by the two planes through the eye that
+    contain the screen's y axis and touch the sphere (likewise for y); a sphere reaching behind
+    the eye, or to within 4 degrees of the eye's plane, gets the whole screen. Unclipped
+    rectangles may reach far outside the screen (a hull built from them stays conservative).
+    """
+    f, r, u = camera.basis()
+    rel = centres - np.asarray(camera.position, float)
+    x, y, z = rel @ r, rel @ u, rel @ f
+    th = math.tan(math.radians(camera.fov_y) / 2)
+    full = z <= radii + 1e-3
+    zs = np.where(full, 1.0, z)
+    ext = []
+    for a in (x, y):
+        dist = np.sqrt(a * a + zs * zs)
+        alpha = np.arcsin(np.clip(radii / dist, 0.0, 1.0))
+        phi = np.arctan2(a, zs)
+        full |= np.abs(phi) + alpha > 1.5
+        ext.append((phi - alpha, phi + alpha))
+    out = np.empty((len(radii), 4))
+    for axis, (lo, hi), scale, px in ((0, ext[0], th * width / height, width), (1, ext[1], th, height)):
+        lo = np.tan(np.clip(lo, -1.5, 1.5)) / scale - 4.0 / px
+        hi = np.tan(np.clip(hi, -1.5, 1.5)) / scale + 4.0 / px
+        out[:, axis] = np.where(full, -1.0, np.clip(lo, -1.0, 1.0) if clip else lo)
+        out[:, axis + 2] = np.where(full, 1.0, np.clip(hi, -1.0, 1.0) if clip else hi)
+    return out
+
+
+def impostor_rects(scene: Scene, width: int, height: int, spheres=None) -> dict[str, np.ndarray]:
+    """Per visible shape and deferred pass, the screen rectangle (NDC) its fragments can be in.
+
+    primary: the shape's padded bounding sphere (deferred.glsl's shapeSphere) and padded world
+    box. shadow: the
+    points whose ray toward the light meets that sphere, i.e. the sphere swept away from the
+    light to where the ray leaves the scene's bound. ao: the points within AO_REACH of both.
+    A rectangle with x0 >= x1 or y0 >= y1 is off screen and is not drawn. shadow_polygon: per
+    shape the convex hull (NDC, may reach off screen) of the swept sphere's end rectangles, the
+    shadow pass's tighter outline inside its rectangle.
+    """
+    spheres = spheres or shape_spheres(scene)
+    centres = np.array([c for c, _ in spheres], float).reshape(-1, 3)
+    radii = np.array([rad for _, rad in spheres], float)
+    eps = scene.settings.hit_epsilon
+    reach = np.linalg.norm(centres - np.asarray(scene.camera.position, float), axis=1) + radii
+    radii = radii + 0.05 + 2.0 * eps * np.maximum(1.0, reach)
+    pad = (radii - np.array([rad for _, rad in spheres], float))[:, None]
+    boxes = [s.world_bounds() for s in scene.visible_shapes()]
+    lo = np.array([b[0] for b in boxes], float).reshape(-1, 3) - pad
+    hi = np.array([b[1] for b in boxes], float).reshape(-1, 3) + pad
+    # the sphere's rectangle and the world box's, whichever is tighter along each side
+    primary = _intersect_rects(_sphere_rects(scene.camera, centres, radii, width, height),
+                               _box_rects(scene.camera, lo, hi, width, height))
+    ao = _intersect_rects(_sphere_rects(scene.camera, centres, radii + AO_REACH, width, height),
+                          _box_rects(scene.camera, lo - AO_REACH, hi + AO_REACH, width, height))
+    toward = -np.asarray(scene.light.direction, float)
+    toward /= np.linalg.norm(toward)
+    bx, by, bz, br = scene_bound(scene, spheres)
+    oc = centres - np.array([bx, by, bz])
+    b = oc @ -toward
+    # a hit point x - s * toward (x in the sphere) lies in the bound, so the centre's point
+    # c - s * toward lies within br + radius of the bound's centre: that sphere's exit caps s
+    length = -b + np.sqrt(np.maximum(b * b - (oc * oc).sum(1) + (br + radii) ** 2, 0.0))
+    near = _sphere_rects(scene.camera, centres, radii, width, height, clip=False)
+    far = _sphere_rects(scene.camera, centres - np.outer(length, toward), radii, width, height,
+                        clip=False)
+    shadow = np.clip(np.concatenate([np.minimum(near[:, :2], far[:, :2]),
+                                     np.maximum(near[:, 2:], far[:, 2:])], axis=1), -1.0, 1.0)
+    shadow[(shadow[:, 0] >= shadow[:, 2]) | (shadow[:, 1] >= shadow[:, 3])] = (1, 1, 1, 1)
+    # the same sweep of the world box: each hull holds the shadow region, keep the smaller
+    sweep = np.outer(length, toward)[:, None, :]
+    box_near = _box_rects(scene.camera, lo, hi, width, height, clip=False)
+    box_far = _box_rects(scene.camera, lo - sweep[:, 0], hi - sweep[:, 0], width, height, clip=False)
+    polygons = [min((_hull(a, b), _hull(c, d)), key=_area)
+                for a, b, c, d in zip(near, far, box_near, box_far)]
+    return {"primary": primary, "shadow": shadow, "ao": ao, "shadow_polygon": polygons}
+
+
+def _area(poly: np.ndarray) -> float:
+    """Rough on-screen area of a polygon (vertices clamped to the screen): which of two
+    conservative outlines to draw."""
+    if len(poly) < 3:
+        return 0.0
+    x, y = np.clip(poly[:, 0], -1, 1), np.clip(poly[:, 1], -1, 1)
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def _box_rects(camera, lo: np.ndarray, hi: np.ndarray, width: int, height: int,
+               clip: bool = True) -> np.ndarray:
+    """Screen rectangles (NDC, padded) of world boxes: their corners' projections' bounds, or
+    the whole screen for a box reaching behind the eye (clip=False: not clipped to the screen)."""
+    f, r, u = camera.basis()
+    corners = np.stack([np.where(np.array(bits, bool), hi, lo)
+                        for bits in np.ndindex(2, 2, 2)], axis=1)          # (n, 8, 3)
+    rel = corners - np.asarray(camera.position, float)
+    z = rel @ f
+    th = math.tan(math.radians(camera.fov_y) / 2)
+    full = (z <= 1e-3).any(axis=1)
+    zs = np.where(z <= 1e-3, 1.0, z)
+    x = (rel @ r) / (zs * th * width / height)
+    y = (rel @ u) / (zs * th)
+    out = np.stack([x.min(1) - 4.0 / width, y.min(1) - 4.0 / height,
+                    x.max(1) + 4.0 / width, y.max(1) + 4.0 / height], axis=1)
+    out[full] = (-1.0, -1.0, 1.0, 1.0)
+    return np.clip(out, -1.0, 1.0) if clip else out
+
+
+def _intersect_rects(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.concatenate([np.maximum(a[:, :2], b[:, :2]), np.minimum(a[:, 2:], b[:, 2:])], axis=1)
+
+
+def _hull(a, b) -> np.ndarray:
+    """Convex hull (counter-clockwise, <= 8 points) of two rectangles' corners: it holds the
+    projection of the swept sphere (the hull of its two end spheres' projections) and, for a
+    sweep across the view, a fraction of the pair's bounding rectangle."""
+    pts = sorted({(float(x), float(y)) for r in (a, b) for x in (r[0], r[2]) for y in (r[1], r[3])})
+    if len(pts) < 3:
+        return np.zeros((0, 2))
+
+    def half(points):
+        out = []
+        for p in points:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0:
+                out.pop()
+            out.append(p)
+        return out[:-1]
+    return np.array(half(pts) + half(pts[::-1]))
+
+
+
+def covered_tiles(rects: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(rows, cols) bool: the TILE x TILE pixel tiles that some rectangle (NDC) touches."""
+    rows, cols = -(-height // TILE), -(-width // TILE)
+    grid = np.zeros((rows, cols), bool)
+    for x0, y0, x1, y1 in rects:
+        if x0 >= x1 or y0 >= y1:
+            continue
+        c0, c1 = int((x0 + 1) / 2 * width) // TILE, int(math.ceil((x1 + 1) / 2 * width))
+        r0, r1 = int((y0 + 1) / 2 * height) // TILE, int(math.ceil((y1 + 1) / 2 * height))
+        grid[r0:-(-r1 // TILE), c0:-(-c1 // TILE)] = True
+    return grid
+
+
+def tile_vertices(grid: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Two triangles per covered tile, NDC float32 (6 per tile, 2 each)."""
+    r, c = np.nonzero(grid)
+    x0, x1 = c * TILE / width * 2 - 1, np.minimum((c + 1) * TILE / width, 1.0) * 2 - 1
+    y0, y1 = r * TILE / height * 2 - 1, np.minimum((r + 1) * TILE / height, 1.0) * 2 - 1
+    quads = np.stack([x0, y0, x1, y0, x0, y1, x0, y1, x1, y0, x1, y1], axis=1)
+    return quads.astype(np.float32).reshape(-1)
