@@ -34,8 +34,13 @@ _FUNC_START = re.compile(r"^(?:float|vec[234]|mat[234]|int|bool)\s+(\w+)\s*\(", 
 _SWIZZLE = "xyzw"
 
 
+_INCLUDE = re.compile(r'^#include "([\w.]+\.glsl)"\s*$', re.M)
+
+
 def shader_text(name: str) -> str:
-    return resources.files("shaders").joinpath(name).read_text()
+    """A file of shaders/, with its `#include "other.glsl"` lines (ours; GLSL has none) expanded."""
+    text = resources.files("shaders").joinpath(name).read_text()
+    return _INCLUDE.sub(lambda m: shader_text(m.group(1)).rstrip("\n"), text)
 
 
 @lru_cache(maxsize=None)

@@ -199,8 +199,9 @@ uniform float u_ambient;
 uniform int u_shadows;
 uniform int u_ao;
 uniform int u_original_look;
+#include "lighting.glsl"
 
-// raymarch.glsl's shading, from the G-buffer (kept apart so the dataset's shader digest holds)
+// raymarch.glsl's shading (the same lighting.glsl), from the G-buffer
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
     vec2 uv = gl_FragCoord.xy / u_resolution;
@@ -229,11 +230,7 @@ void main() {
             sca *= 0.85;
         }
         float ao = u_ao != 0 ? clamp(1.0 - 1.5 * occ, 0.0, 1.0) : 1.0;
-        float skyLight = 0.5 + 0.5 * n.y;
-        vec3 hv = normalize(tl - rd);
-        float spec = pow(max(dot(n, hv), 0.0), 32.0) * lambert * sha;
-        col = albedo * (u_light_col * lambert * sha + u_ambient * ao * skyLight * u_sky_bottom)
-              + 0.15 * spec * u_light_col;
+        col = litColour(albedo, n, rd, tl, lambert, sha, ao);
     }
     f_colour = vec4(clamp(col, 0.0, 1.0), 1.0);
     f_data = g;

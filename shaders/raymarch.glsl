@@ -28,6 +28,7 @@ uniform int u_original_look;
 uniform vec3 u_sky_bottom;
 uniform vec3 u_sky_top;
 uniform vec4 u_bound;           // a sphere (centre, radius) holding every surface; radius <= 0: none
+#include "lighting.glsl"
 
 in vec2 v_uv;
 layout(location = 0) out vec4 f_colour;
@@ -162,11 +163,7 @@ void main() {
     } else {
         sha = u_shadows != 0 ? smoothstep(0.0, 1.0, clamp(sha, 0.0, 1.0)) : 1.0;
         float ao = u_ao != 0 ? clamp(1.0 - 1.5 * occ, 0.0, 1.0) : 1.0;
-        float skyLight = 0.5 + 0.5 * n.y;
-        vec3 hv = normalize(tl - rd);
-        float spec = pow(max(dot(n, hv), 0.0), 32.0) * lambert * sha;
-        col = albedo * (u_light_col * lambert * sha + u_ambient * ao * skyLight * u_sky_bottom)
-              + 0.15 * spec * u_light_col;
+        col = litColour(albedo, n, rd, tl, lambert, sha, ao);
     }
     f_colour = vec4(clamp(col, 0.0, 1.0), 1.0);
     f_data = vec4(t, id, 1.0, t * dot(rd, u_cam_fwd));
