@@ -82,6 +82,9 @@ def test_cli_predict_writes_a_scene_or_says_why(tmp_path, rendered):
     assert main(["predict", str(img), "-o", str(out), "--max-shapes", "2"]) == 0
     scene = read_scene(out)
     assert 1 <= len(scene.shapes) <= 2
+    # written as a person would: at most 4 decimals (degrees 3), no 1e-9 noise
+    cells = [c for line in out.read_text().splitlines()[1:] for c in line.split(",")[1:]]
+    assert cells and all("e" not in c and len(c.partition(".")[2]) <= 4 for c in cells)
     bad = tmp_path / "bad.jpg"
     bad.write_bytes(b"not a jpeg")
     assert main(["predict", str(bad), "-o", str(tmp_path / "x.csv")]) == 2

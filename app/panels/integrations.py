@@ -192,8 +192,9 @@ def start_predict(state, app, image_path) -> None:
             state.error = f"Image to model found no shapes in {image_path}: {message}"
             job.summary = message
             return
+        from sdfcore.learn.cli import tidy
         from ..commands import ReplaceShapes
-        state.push(ReplaceShapes(scene.shapes, label="image to model"))
+        state.push(ReplaceShapes(tidy(scene).shapes, label="image to model"))
         from PIL import Image
         img = np.asarray(Image.open(image_path).convert("RGB"))
         silhouette = info.get("silhouette")

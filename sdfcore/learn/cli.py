@@ -59,6 +59,17 @@ def _train(args) -> int:
     return 0
 
 
+def tidy(scene):
+    """The prediction as a person would write it: 4 decimals, degrees 3 (the dataset's rounding;
+    it moves no surface by more than 5e-5 units), no -0 and no 1e-9 blend factors."""
+    def r(values, nd):
+        return tuple(0.0 if round(float(v), nd) == 0 else round(float(v), nd) for v in values)
+    shapes = [s.copy(position=r(s.position, 4), rotation=r(s.rotation, 3), dims=r(s.dims, 4),
+                     hsv=r(s.hsv, 4), blend=r((s.blend,), 4)[0]) for s in scene.shapes]
+    from dataclasses import replace
+    return replace(scene, shapes=shapes)
+
+
 def _predict(args) -> int:
     from ..csvio import write_scene
     from ..jobs import TextProgress
@@ -74,7 +85,7 @@ def _predict(args) -> int:
     if not scene.shapes:
         print(f"sdfnet predict: {info['message']}", file=sys.stderr)
         return 2
-    write_scene(args.output, scene, filename=Path(args.image).name)
+    write_scene(args.output, tidy(scene), filename=Path(args.image).name)
     if args.json:
         print(json.dumps({k: v for k, v in info.items() if k in
                           ("confidence", "low_confidence", "message", "shapes", "timings",
