@@ -117,23 +117,27 @@ uniform sampler2D u_gnormal;
 uniform sampler2D u_gdata;
 #endif
 
-#ifdef PASS_SHADOW
-layout(location = 0) out vec4 f_shadow;
-
-// raymarch.glsl's soft shadow, over the part of the shadow ray inside this shape's sphere
-void main() {
+#if defined(PASS_SHADOW) || defined(PASS_AO)
+// the primary pass's surface point and normal under this pixel; sky pixels are discarded
+void surfaceAt(out vec3 p, out vec3 n) {
     ivec2 px = ivec2(gl_FragCoord.xy);
     vec4 g = texelFetch(u_gdata, px, 0);
     if (g.z < 0.5) discard;
-    vec3 p = u_cam_pos + pixelRay() * g.x;
-    vec3 n = texelFetch(u_gnormal, px, 0).xyz;
+    p = u_cam_pos + pixelRay() * g.x;
+    n = texelFetch(u_gnormal, px, 0).xyz;
+}
+#endif
+
+#ifdef PASS_SHADOW
+layout(location = 0) out vec4 f_shadow;
+#include "shadow.glsl"
+
+// raymarch.glsl's soft shadow, over the part of the shadow ray inside this shape's sphere
+void main() {
+    vec3 p, n;
+    surfaceAt(p, n);
     vec3 tl = -normalize(u_light_dir);
-    float shadow_far = 40.0;
-    if (u_bound.w > 0.0) {
-        vec3 oc = p - u_bound.xyz;
-        float b = dot(oc, tl);
-        shadow_far = min(40.0, -b + sqrt(max(b * b - dot(oc, oc) + u_bound.w * u_bound.w, 0.0)));
-    }
+    float shadow_far = shadowFar(p, tl);
     vec3 o = p + n * 2e-3;
     vec2 span = sphereSpan(o, tl, shapeSphere());
     float st = max(span.x, 0.02);
@@ -143,11 +147,7 @@ void main() {
     for (int k = 0; k < SHADOW_STEPS; k++) {
         float d = mapD(o + tl * st);
         if (d < 1e-4) { sha = 0.0; break; }
-        float y = d * d / (2.0 * sph);
-        float e = sqrt(max(d * d - y * y, 0.0));
-        sha = min(sha, 16.0 * e / max(1e-4, st - y));
-        sph = d;
-        st += clamp(d, 0.01, 0.5);
+        softShadowStep(d, sha, sph, st);
         if (st > end) break;
     }
     f_shadow = vec4(sha);
@@ -159,11 +159,8 @@ layout(location = 0) out vec4 f_ao0;      // this shape's distance at occlusion 
 layout(location = 1) out vec4 f_ao1;      // and at tap 4
 
 void main() {
-    ivec2 px = ivec2(gl_FragCoord.xy);
-    vec4 g = texelFetch(u_gdata, px, 0);
-    if (g.z < 0.5) discard;
-    vec3 p = u_cam_pos + pixelRay() * g.x;
-    vec3 n = texelFetch(u_gnormal, px, 0).xyz;
+    vec3 p, n;
+    surfaceAt(p, n);
     vec4 b = shapeSphere();
     // farther away the shape is farther than every tap's own surface: it cannot be the minimum
     if (length(p - b.xyz) > b.w + AO_REACH) discard;

@@ -29,6 +29,7 @@ uniform vec3 u_sky_bottom;
 uniform vec3 u_sky_top;
 uniform vec4 u_bound;           // a sphere (centre, radius) holding every surface; radius <= 0: none
 #include "lighting.glsl"
+#include "shadow.glsl"
 
 in vec2 v_uv;
 layout(location = 0) out vec4 f_colour;
@@ -122,11 +123,7 @@ void main() {
         } else if (phase == SHADOW) {
             if (d < 1e-4) { sha = 0.0; k = SHADOW_STEPS; }
             else {
-                float y = d * d / (2.0 * sph);
-                float e = sqrt(max(d * d - y * y, 0.0));
-                sha = min(sha, 16.0 * e / max(1e-4, st - y));
-                sph = d;
-                st += clamp(d, 0.01, 0.5);
+                softShadowStep(d, sha, sph, st);
                 k++;
             }
             if (k >= SHADOW_STEPS || st > shadow_far) next = u_ao != 0 ? OCCLUSION : DONE;
@@ -138,11 +135,7 @@ void main() {
         }
         if (next != phase) {
             if (next == NORMAL) { p = ro + rd * t; h = 5e-4 * max(1.0, t); nsum = vec3(0.0); }
-            if (next == SHADOW && u_bound.w > 0.0) {
-                vec3 oc = p - u_bound.xyz;
-                float b = dot(oc, tl);
-                shadow_far = min(40.0, -b + sqrt(max(b * b - dot(oc, oc) + u_bound.w * u_bound.w, 0.0)));
-            }
+            if (next == SHADOW) shadow_far = shadowFar(p, tl);
             k = 0;
             phase = next;
         }
