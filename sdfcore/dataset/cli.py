@@ -5,16 +5,21 @@ import argparse
 import sys
 
 
-def _resolution(text: str) -> tuple[int, int]:
+def _pair(parts: list[str], cast, expected: str, text: str):
+    """Two values, or one standing for both; `expected` says the form in the error."""
     try:
-        parts = [int(v) for v in text.lower().split("x")]
+        values = [cast(v) for v in parts]
     except ValueError:
-        parts = []
-    if len(parts) == 1:
-        parts = parts * 2
-    if len(parts) != 2:
-        raise argparse.ArgumentTypeError(f"expected N or WxH like 128 or 128x96, got '{text}'")
-    return parts[0], parts[1]
+        values = []
+    if len(values) == 1:
+        values = values * 2
+    if len(values) != 2:
+        raise argparse.ArgumentTypeError(f"expected {expected}, got '{text}'")
+    return values[0], values[1]
+
+
+def _resolution(text: str) -> tuple[int, int]:
+    return _pair(text.lower().split("x"), int, "N or WxH like 128 or 128x96", text)
 
 
 def _int_list(text: str) -> tuple[int, ...]:
@@ -39,15 +44,7 @@ OP_WORDS = {"union": 0, "intersect": 1, "subtract": 2}
 
 
 def _range(text: str) -> tuple[float, float]:
-    try:
-        parts = [float(v) for v in text.split(",")]
-    except ValueError:
-        parts = []
-    if len(parts) == 1:
-        parts = parts * 2
-    if len(parts) != 2:
-        raise argparse.ArgumentTypeError(f"expected LO,HI (or one value), got '{text}'")
-    return parts[0], parts[1]
+    return _pair(text.split(","), float, "LO,HI (or one value)", text)
 
 
 def register(sub) -> None:
