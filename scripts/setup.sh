@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Installs what a fresh Debian machine lacks for SDFNet Studio; quick when all is there.
 # Debian: Mesa's EGL/llvmpipe (headless OpenGL), Xvfb (the editor's window in tests).
+# zenity: the native file dialogs (portable_file_dialogs); xdotool: the test that drives them.
 # Python: a venv in .venv with the package, torch pinned to the CPU build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 DEB_PACKAGES=(xvfb xauth libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 libglx-mesa0 libxrandr2
-              libxinerama1 libxcursor1 libxi6 libxkbcommon0)
+              libxinerama1 libxcursor1 libxi6 libxkbcommon0
+              zenity xdotool)
 missing=()
 for p in "${DEB_PACKAGES[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
