@@ -14,6 +14,7 @@ round-trip form, so read(write(x)) == x exactly.
 """
 from __future__ import annotations
 
+import csv
 import io
 import math
 import warnings
@@ -53,35 +54,48 @@ def _integer(text: str, row: int, column: str) -> int:
     return int(v)
 
 
+def _table(text: str, source: str) -> tuple[list[str], list[dict[str, str]]]:
+    """Header and rows as strings. The stdlib reader, not pandas: pandas alone took ~0.75 s of
+    the editor's start-up. Blank lines are skipped; a short row reads its missing fields as
+    empty (reported as 'not a number' by the caller); a long row is an error."""
+    try:
+        rows = [r for r in csv.reader(io.StringIO(text), skipinitialspace=True, strict=True) if r]
+    except csv.Error as e:
+        raise SceneError(f"{source} is malformed: {e}") from None
+    header = [c.strip() for c in rows[0]]
+    doubled = sorted({c for c in header if header.count(c) > 1})
+    if doubled:
+        raise SceneError(f"{source} repeats column(s) {', '.join(doubled)}")
+    records = []
+    for line, r in enumerate(rows[1:], start=1):
+        if len(r) > len(header):
+            raise SceneError(f"{source} is malformed: row {line} has {len(r)} fields, "
+                             f"the header {len(header)}")
+        records.append(dict(zip(header, r + [""] * (len(header) - len(r)))))
+    return header, records
+
+
 def parse(text: str, legacy_subtract: bool = False, source: str = "CSV") -> dict[str, Scene]:
     """Scenes by filename from CSV text. Rows are numbered from 1 (the header is row 0)."""
-    import pandas as pd
     if not text.strip():
         raise SceneError(f"{source} is empty")
-    try:
-        df = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False,
-                         skipinitialspace=True)
-    except pd.errors.ParserError as e:
-        raise SceneError(f"{source} is malformed: {e}") from None
-    except (UnicodeDecodeError, ValueError) as e:
-        raise SceneError(f"{source} cannot be read: {e}") from None
-    df.columns = [str(c).strip() for c in df.columns]
-    missing = [c for c in COLUMNS if c not in df.columns]
+    header, records = _table(text, source)
+    missing = [c for c in COLUMNS if c not in header]
     if missing:
         raise SceneError(f"{source} lacks column(s) {', '.join(missing)}; expected the header "
                          f"{','.join(COLUMNS)}")
-    unknown = [c for c in df.columns if c not in COLUMNS and c not in OPTIONAL_COLUMNS]
+    unknown = [c for c in header if c not in COLUMNS and c not in OPTIONAL_COLUMNS]
     if unknown:
         warnings.warn(f"{source}: ignoring unknown column(s) {', '.join(unknown)}")
-    if len(df) == 0:
+    if not records:
         raise SceneError(f"{source} has a header but no rows")
-    has_cam = [c for c in CAMERA_COLUMNS if c in df.columns]
+    has_cam = [c for c in CAMERA_COLUMNS if c in header]
     if has_cam and len(has_cam) != len(CAMERA_COLUMNS):
         raise SceneError(f"{source}: camera columns must all be present "
                          f"({','.join(CAMERA_COLUMNS)}), found only {','.join(has_cam)}")
 
     scenes: dict[str, Scene] = {}
-    for i, rec in enumerate(df.to_dict("records")):
+    for i, rec in enumerate(records):
         row = i + 1
         name = rec["filename"].strip()
         if not name:
@@ -155,7 +169,6 @@ def read_scene(path, image: str | int | None = None, legacy_subtract: bool = Fal
 
 def format_scenes(scenes: dict[str, Scene], include_camera: bool | None = None,
                   legacy_subtract: bool = False) -> str:
-    import pandas as pd
     all_shapes = [s for sc in scenes.values() for s in sc.shapes]
     if include_camera is None:
         include_camera = any(sc.camera != Camera() for sc in scenes.values())
@@ -180,7 +193,11 @@ def format_scenes(scenes: dict[str, Scene], include_camera: bool | None = None,
             if with_visible:
                 r.append("1" if s.visible else "0")
             rows.append(r)
-    return pd.DataFrame(rows, columns=columns).to_csv(index=False, lineterminator="\n")
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(columns)
+    writer.writerows(rows)
+    return out.getvalue()
 
 
 def write_scenes(path, scenes: dict[str, Scene], include_camera: bool | None = None,
