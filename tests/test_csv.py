@@ -111,6 +111,10 @@ def test_errors_name_row_and_column(row, column, message):
     (HEADER + "\n", "no rows"),
     ("filename,shape\nx.png,2\n", "lacks column"),
     (HEADER + ",cam_x\n" + ORIGINAL_ROW + ",1\n", "camera columns must all be present"),
+    # pandas once read a too-long row by shifting every column right (filename became "0")
+    (HEADER + "\n" + ORIGINAL_ROW + ",9,9\n", "row 1 has 26 fields, the header 24"),
+    (HEADER + ",hue\n" + ORIGINAL_ROW + ",0.5\n", "repeats column"),
+    (HEADER + '\n"bottle.png,0,0\n', "malformed"),
 ])
 def test_file_level_errors(text, message):
     with pytest.raises(SceneError, match=message):
