@@ -4,7 +4,7 @@ Coarse to fine: a cell of half-diagonal r whose centre distance exceeds r holds 
 (a distance, or a bound that underestimates it, of |d| > r at the centre means the ball of
 radius r is free of the zero set), so it is dropped with everything inside it. Kept cells split
 in eight down to cells of two voxels. A cell of 2^k >= 2 voxels has its centre on a grid sample,
-so the centre tests of the last level are samples the mesh needs anyway and are reused.
+so the centre tests below block size are samples the mesh may need anyway and are kept.
 
 In a kept two-voxel cell each voxel has two opposite corners known after its cell's eight
 corners are evaluated: the cell's corner and its centre. Two balls of radius r at opposite
@@ -15,7 +15,10 @@ Every other voxel gets all eight corners; those whose corner signs differ are th
 marching cubes meshes, exactly the voxels a dense grid would give it.
 
 Samples live in 4x4x4-sample pages (one per 4-voxel cell that holds a needed sample), found
-through a dense page table of the grid's 4-voxel cells, so no sorting or hashing is needed.
+through a dense page table of the grid's 4-voxel cells, so no sorting or hashing is needed. The
+bookkeeping is compiled (numba): each step is one pass over the cells or the pages. Blocks are
+ordered by their culled fold, children follow their parents and pages are numbered fold by fold,
+so every batch of samples handed to the evaluator is one contiguous run per fold.
 """
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..jobs import check
 from .field import Plan, SceneField
@@ -30,17 +34,9 @@ from .grid import Grid
 from .mc_table import CORNERS
 
 SLACK = 1.02           # 2 % more than the half-diagonal, for smooth blends' Lipschitz excess
+MIN_FOLD_BLOCKS = 4    # folds used by fewer blocks are evaluated through the full fold instead:
+#                        one call instead of many tiny ones (torch costs ~0.3 ms a call)
 _CHILDREN = np.array([(i, j, k) for i in (0, 1) for j in (0, 1) for k in (0, 1)])
-_LATTICE = np.array([(i, j, k) for i in range(3) for j in range(3) for k in range(3)])
-_EVEN = np.flatnonzero(np.all(_LATTICE % 2 == 0, axis=1))        # a 2-cell's eight corners
-_CENTRE = 13                                                     # (1, 1, 1)
-# voxel v of a 2-cell (v in {0,1}^3), its corner c (numbered x + 2y + 4z, as mc_table): the
-# lattice point v + corner c
-_VOXEL_CORNERS = np.array([[9 * (v[0] + c[0]) + 3 * (v[1] + c[1]) + v[2] + c[2]
-                            for c in CORNERS] for v in _CHILDREN])
-_VOXEL_EVEN = np.array([9 * 2 * v[0] + 3 * 2 * v[1] + 2 * v[2] for v in _CHILDREN])
-_PAGE_LOCAL = np.array([(i, j, k) for i in range(4) for j in range(4) for k in range(4)])
-_PAGE_LOCAL_AXIS = [np.ascontiguousarray(_PAGE_LOCAL[:, axis]) for axis in range(3)]
 _TWO_BALLS = math.sqrt(5) / 2
 _ONE_BALL = math.sqrt(3)
 
@@ -75,13 +71,241 @@ def _radius(size: float, h: float) -> float:
     return math.sqrt(3) / 2 * size * SLACK + 0.05 * h
 
 
+# --- compiled kernels -------------------------------------------------------------------------
+# Child c of a cell and voxel v of a 2-cell are numbered 4x + 2y + z (x slowest); corner c of a
+# voxel is numbered x + 2y + 4z, as in mc_table.
+
+@njit(cache=True)
+def _centres(corner, half, lo, h):
+    """float32 world points of the samples corner + half (M, 3)."""
+    out = np.empty((len(corner), 3), np.float32)
+    for i in range(len(corner)):
+        for a in range(3):
+            out[i, a] = (corner[i, a] + half) * h + lo[a]
+    return out
+
+
+@njit(cache=True)
+def _split(corner, fold, block, d, radius, s):
+    """Children (size s) of the cells whose |d| <= radius, in parent order, with their folds
+    and blocks; and the kept cells' centres (corner + s) with their values."""
+    n = 0
+    for i in range(len(d)):
+        if abs(d[i]) <= radius:
+            n += 1
+    child = np.empty((8 * n, 3), np.int32)
+    child_fold = np.empty(8 * n, np.int64)
+    child_block = np.empty(8 * n, np.int64)
+    centre = np.empty((n, 3), np.int32)
+    centre_value = np.empty(n, np.float32)
+    k = 0
+    for i in range(len(d)):
+        if abs(d[i]) <= radius:
+            for a in range(3):
+                centre[k // 8, a] = corner[i, a] + s
+            centre_value[k // 8] = d[i]
+            for c in range(8):
+                child[k, 0] = corner[i, 0] + (c >> 2 & 1) * s
+                child[k, 1] = corner[i, 1] + (c >> 1 & 1) * s
+                child[k, 2] = corner[i, 2] + (c & 1) * s
+                child_fold[k] = fold[i]
+                child_block[k] = block[i]
+                k += 1
+    return child, child_fold, child_block, centre, centre_value
+
+
+@njit(cache=True)
+def _page_index(table, n1, n2, x, y, z):
+    """Row of grid sample (x, y, z) in the page store, -1 when its page does not exist."""
+    p = table[((x >> 2) * n1 + (y >> 2)) * n2 + (z >> 2)]
+    if p < 0:
+        return np.int64(-1)
+    return np.int64(p) * 64 + (x & 3) * 16 + (y & 3) * 4 + (z & 3)
+
+
+@njit(cache=True)
+def _pages(corner, n_pages, block, nb, block_fold, n_folds):
+    """The page table (dense over 4-voxel cells, -1 where no page), each page's lower sample
+    (P, 3) and the first row of each fold's pages (n_folds + 1,): pages numbered fold by fold."""
+    n0, n1, n2 = n_pages[0], n_pages[1], n_pages[2]
+    table = np.full(n0 * n1 * n2, -1, np.int32)
+    for i in range(len(corner)):          # the cell's 3x3x3 lattice spills into the next page
+        x, y, z = corner[i, 0], corner[i, 1], corner[i, 2]
+        for px in range(x >> 2, ((x + 2) >> 2) + 1):
+            for py in range(y >> 2, ((y + 2) >> 2) + 1):
+                for pz in range(z >> 2, ((z + 2) >> 2) + 1):
+                    table[(px * n1 + py) * n2 + pz] = 0
+    page_fold = np.full(len(table), -1, np.int64)
+    start = np.zeros(n_folds + 1, np.int64)
+    for p in range(len(table)):
+        if table[p] == 0:
+            bx = min(p // (n1 * n2) * 4 // block, nb[0] - 1)
+            by = min(p // n2 % n1 * 4 // block, nb[1] - 1)
+            bz = min(p % n2 * 4 // block, nb[2] - 1)
+            f = block_fold[(bx * nb[1] + by) * nb[2] + bz]
+            page_fold[p] = f
+            start[f + 1] += 1
+    for f in range(n_folds):
+        start[f + 1] += start[f]
+    nxt = start[:-1].copy()
+    xyz = np.empty((start[n_folds], 3), np.int32)
+    for p in range(len(table)):
+        f = page_fold[p]
+        if f >= 0:
+            q = nxt[f]
+            nxt[f] += 1
+            table[p] = q
+            xyz[q, 0], xyz[q, 1], xyz[q, 2] = p // (n1 * n2) * 4, p // n2 % n1 * 4, p % n2 * 4
+    return table, xyz, start * 64
+
+
+@njit(cache=True)
+def _store(values, table, n1, n2, points, d):
+    """values[sample] = d where the sample's page exists (centre tests the band can reuse)."""
+    for i in range(len(d)):
+        r = _page_index(table, n1, n2, points[i, 0], points[i, 1], points[i, 2])
+        if r >= 0:
+            values[r] = d[i]
+
+
+@njit(cache=True)
+def _mark_lattice(need, corner, table, n1, n2, step):
+    """Mark the lattice points corner + (0..2 by step)^3 of every cell."""
+    for i in range(len(corner)):
+        for a in range(0, 3, step):
+            for b in range(0, 3, step):
+                for c in range(0, 3, step):
+                    need[_page_index(table, n1, n2, corner[i, 0] + a, corner[i, 1] + b,
+                                     corner[i, 2] + c)] = True
+
+
+@njit(cache=True)
+def _prune(need, corner, table, n1, n2, values, two_balls, one_ball):
+    """(M,) uint8, bit v set where voxel v of cell m may hold surface (see the module doc);
+    marks the eight corners of each such voxel in `need`."""
+    out = np.zeros(len(corner), np.uint8)
+    for i in range(len(corner)):
+        x, y, z = corner[i, 0], corner[i, 1], corner[i, 2]
+        centre = values[_page_index(table, n1, n2, x + 1, y + 1, z + 1)]
+        for v in range(8):
+            vx, vy, vz = v >> 2 & 1, v >> 1 & 1, v & 1
+            e = values[_page_index(table, n1, n2, x + 2 * vx, y + 2 * vy, z + 2 * vz)]
+            near = min(abs(e), abs(centre))
+            far = max(abs(e), abs(centre))
+            if (e < 0) == (centre < 0) and (near > two_balls or far > one_ball):
+                continue
+            out[i] |= np.uint8(1 << v)
+            for c in range(8):
+                need[_page_index(table, n1, n2, x + vx + (c & 1), y + vy + (c >> 1 & 1),
+                                 z + vz + (c >> 2 & 1))] = True
+    return out
+
+
+@njit(cache=True)
+def _todo(need, values):
+    """Rows marked in `need` not evaluated yet (ascending: one run per fold); clears `need`."""
+    n = 0
+    for r in range(len(need)):
+        if need[r] and np.isnan(values[r]):
+            n += 1
+    out = np.empty(n, np.int64)
+    k = 0
+    for r in range(len(need)):
+        if need[r]:
+            need[r] = False
+            if np.isnan(values[r]):
+                out[k] = r
+                k += 1
+    return out
+
+
+@njit(cache=True)
+def _sample_points(rows, page_xyz, lo, h):
+    out = np.empty((len(rows), 3), np.float32)
+    for i in range(len(rows)):
+        p, local = rows[i] >> 6, rows[i] & 63
+        out[i, 0] = (page_xyz[p, 0] + (local >> 4)) * h + lo[0]
+        out[i, 1] = (page_xyz[p, 1] + (local >> 2 & 3)) * h + lo[1]
+        out[i, 2] = (page_xyz[p, 2] + (local & 3)) * h + lo[2]
+    return out
+
+
+@njit(cache=True)
+def _scatter(values, rows, d):
+    for i in range(len(rows)):
+        values[rows[i]] = d[i]
+
+
+@njit(cache=True)
+def _surface(corner, block, n_blocks, voxel_need, table, n1, n2, values):
+    """The needed voxels whose corner signs differ: (voxels (N, 3), corner rows (N, 8), case)
+    with the evaluated samples compacted (values (P',)), rows into them. Voxels come block by
+    block in `block` order (stable), so their order does not depend on the culling."""
+    first = np.zeros(n_blocks + 1, np.int64)
+    for i in range(len(block)):
+        first[block[i] + 1] += 1
+    for j in range(n_blocks):
+        first[j + 1] += first[j]
+    order = np.empty(len(block), np.int64)
+    for i in range(len(block)):
+        order[first[block[i]]] = i
+        first[block[i]] += 1
+    cases = np.zeros((len(corner), 8), np.uint8)
+    n = 0
+    for i in range(len(corner)):
+        for v in range(8):
+            if voxel_need[i] >> v & 1:
+                x, y, z = corner[i, 0] + (v >> 2 & 1), corner[i, 1] + (v >> 1 & 1), corner[i, 2] + (v & 1)
+                case = 0
+                for c in range(8):
+                    r = _page_index(table, n1, n2, x + (c & 1), y + (c >> 1 & 1), z + (c >> 2 & 1))
+                    if values[r] < 0:
+                        case |= 1 << c
+                cases[i, v] = case
+                if case != 0 and case != 255:
+                    n += 1
+    compact = np.empty(len(values), np.int64)
+    k = 0
+    for r in range(len(values)):
+        if not np.isnan(values[r]):
+            compact[r] = k
+            k += 1
+    kept = np.empty(k, np.float32)
+    for r in range(len(values)):
+        if not np.isnan(values[r]):
+            kept[compact[r]] = values[r]
+    voxels = np.empty((n, 3), np.int32)
+    rows = np.empty((n, 8), np.int64)
+    case_out = np.empty(n, np.uint8)
+    k = 0
+    for i in order:
+        for v in range(8):
+            case = cases[i, v]
+            if voxel_need[i] >> v & 1 and case != 0 and case != 255:
+                x, y, z = corner[i, 0] + (v >> 2 & 1), corner[i, 1] + (v >> 1 & 1), corner[i, 2] + (v & 1)
+                voxels[k, 0], voxels[k, 1], voxels[k, 2] = x, y, z
+                for c in range(8):
+                    rows[k, c] = compact[_page_index(table, n1, n2, x + (c & 1), y + (c >> 1 & 1),
+                                                     z + (c >> 2 & 1))]
+                case_out[k] = case
+                k += 1
+    return voxels, rows, case_out, kept
+
+
+# --- the band ---------------------------------------------------------------------------------
+
+def _runs(fold_of_item: np.ndarray, n_folds: int) -> np.ndarray:
+    """Start of each fold's run in a list sorted by fold, (n_folds + 1,)."""
+    return np.searchsorted(fold_of_item, np.arange(n_folds + 1))
+
+
 def build_band(field: SceneField, grid: Grid, progress=None, cancel=None, cull: bool = True,
                prune: bool = True) -> Band:
     """The band of `grid`. prune=False evaluates all 27 samples of every kept 2-voxel cell."""
     h, b = grid.voxel, grid.block
     if b & (b - 1) or b < 4:
         raise ValueError(f"block size must be a power of two of at least 4, got {b}")
-
+    lo = np.asarray(grid.lo, np.float64)
 
     def report(f, msg):
         check(cancel)
@@ -109,115 +333,80 @@ def build_band(field: SceneField, grid: Grid, progress=None, cancel=None, cull: 
     blocks = cells
     block_lo = grid.lo + blocks * b * h
     # one culling plan per block, exact for |d| below the largest test inside it; blocks outside
-    # the band (whose faces a kept cell's samples can touch) get the full fold
+    # the band (whose faces a kept cell's samples can touch) get the full fold, and so do the
+    # blocks of folds too rare to be worth a call of their own
     kept_plan = field.plan(block_lo, block_lo + b * h, _radius(b / 2 * h, h) + 2 * h, cull)
-    block_stride = np.array([nb[1] * nb[2], nb[2], 1])
-    group = np.full(int(np.prod(nb)), len(kept_plan.folds), np.int64)
-    group[_linear(blocks, block_stride)] = kept_plan.group_of_box
-    plan = Plan(group, kept_plan.folds + [field.full_fold])
+    folds = kept_plan.folds + [field.full_fold]
+    full = len(folds) - 1
+    fold = kept_plan.group_of_box.astype(np.int64)
+    rare = np.bincount(fold, minlength=full) < MIN_FOLD_BLOCKS
+    rare[[i for i, f in enumerate(kept_plan.folds) if f == field.full_fold]] = True
+    fold = np.where(rare[fold], full, fold)
+    order = np.argsort(fold, kind="stable")
+    blocks, fold = blocks[order], fold[order]
+    block_fold = np.full(int(np.prod(nb)), full, np.int64)
+    block_fold[_linear(blocks, np.array([nb[1] * nb[2], nb[2], 1]))] = fold
+    plan = Plan(block_fold, folds)
 
-    # 2. sub-block levels: cells of s voxels as lower corners in voxels
-    corner = (blocks[:, None, :] * b + _CHILDREN[None] * (b // 2)).reshape(-1, 3)
+    def evaluate(points, fold_of_point):
+        nonlocal samples
+        samples += len(points)
+        return field.distance_runs(points, _runs(fold_of_point, len(folds)), folds)
+
+    # 2. sub-block levels: cells of s voxels as lower corners in voxels, fold-sorted
+    corner = (blocks[:, None, :] * b + _CHILDREN[None] * (b // 2)).reshape(-1, 3).astype(np.int32)
+    corner_fold = np.repeat(fold, 8)
+    corner_block = np.repeat(order, 8)             # its block's place before the fold sort
+    centres, centre_values = [], []      # coarser kept centres: samples pages may hold
     s = b // 2
     while True:
-        d = field.distance_planned(grid.lo + (corner + s / 2) * h, _linear(corner // b, block_stride),
-                                   plan)
-        samples += len(d)
-        keep = np.abs(d) <= _radius(s * h, h)
-        corner, d = corner[keep], d[keep]
+        d = evaluate(_centres(corner, s / 2, lo, h), corner_fold)
         report(0.1 + 0.4 * (1 - s / b), f"band: {len(corner)} cells of {s} voxels")
         if s == 2:
+            keep = np.abs(d) <= _radius(s * h, h)
+            corner, corner_fold, d = corner[keep], corner_fold[keep], d[keep]
+            corner_block = corner_block[keep]
             break
+        corner, corner_fold, corner_block, centre, centre_value = _split(
+            corner, corner_fold, corner_block, d, _radius(s * h, h), s // 2)
+        centres.append(centre)
+        centre_values.append(centre_value)
         s //= 2
-        corner = (corner[:, None, :] + _CHILDREN[None] * s).reshape(-1, 3)
-    centre_value = d
 
     # 3. pages: the 4-voxel cells holding a sample of a kept 2-cell's 3x3x3 lattice
-    pages_per_axis = np.asarray(grid.cells) // 4 + 1
-    stride = np.array([pages_per_axis[1] * pages_per_axis[2], pages_per_axis[2], 1])
-    page_of = corner // 4
-    up = (corner % 4 == 2).astype(np.int64)       # the lattice spills into the next page
-    touched = np.zeros(int(np.prod(pages_per_axis)), bool)
-    for c in _CHILDREN:
-        touched[_linear(page_of + c * up, stride)] = True
-    pages = np.flatnonzero(touched)
-    del touched
-    pages_xyz = np.stack([pages // stride[0], pages // stride[1] % pages_per_axis[1],
-                          pages % pages_per_axis[2]], 1)
-    # a page lies inside one block (4 divides the block size), whose fold is exact in it; pages
-    # are numbered fold by fold, so the samples of one fold are one run of rows
-    page_fold = plan.group_of_box[_linear(np.minimum(pages_xyz * 4 // b, nb - 1), block_stride)]
-    order = np.argsort(page_fold, kind="stable")
-    pages, pages_xyz, page_fold = pages[order], pages_xyz[order], page_fold[order]
-    page_table = np.full(int(np.prod(pages_per_axis)), -1, np.int64)
-    page_table[pages] = np.arange(len(pages))
-    fold_start = np.searchsorted(page_fold, np.arange(len(plan.folds) + 1)) * 64
-    # sample rows of each kept cell's lattice (M, 27), built per axis and broadcast
-    page_part, local_part = [], []
-    for axis in range(3):
-        x = corner[:, axis, None] + np.arange(3)[None]                  # (M, 3)
-        page_part.append((x // 4) * stride[axis])
-        local_part.append((x % 4) * (16, 4, 1)[axis])
-    rows = page_table[(page_part[0][:, :, None, None] + page_part[1][:, None, :, None]
-                       + page_part[2][:, None, None, :]).reshape(-1, 27)] * 64
-    rows += (local_part[0][:, :, None, None] + local_part[1][:, None, :, None]
-             + local_part[2][:, None, None, :]).reshape(-1, 27)
-    values = np.full(len(pages) * 64, np.nan, np.float32)
-    values[rows[:, _CENTRE]] = centre_value
+    n_pages = np.asarray(grid.cells) // 4 + 1
+    table, page_xyz, fold_start = _pages(corner, n_pages.astype(np.int64), b, nb.astype(np.int64),
+                                         block_fold, len(folds))
+    n1, n2 = int(n_pages[1]), int(n_pages[2])
+    values = np.full(len(page_xyz) * 64, np.nan, np.float32)
+    _store(values, table, n1, n2, corner + 1, d)
+    for centre, centre_value in zip(centres, centre_values):
+        _store(values, table, n1, n2, centre, centre_value)
+    need = np.zeros(len(values), np.bool_)
 
-    def evaluate(wanted_rows):
-        need = np.zeros(len(values), bool)
-        need[wanted_rows.reshape(-1)] = True
-        need &= np.isnan(values)
-        todo = np.flatnonzero(need)
-        page, local = todo // 64, todo % 64
-        pts = np.empty((len(todo), 3), np.float32)
-        for axis in range(3):          # one axis at a time: 1-D gathers are the fast ones
-            coord = page_base[axis][page] + _PAGE_LOCAL_AXIS[axis][local]
-            pts[:, axis] = coord * h + grid.lo[axis]
-        cut = np.searchsorted(todo, fold_start)
-        for g, fold in enumerate(plan.folds):
-            if cut[g + 1] > cut[g]:
-                run = slice(cut[g], cut[g + 1])
-                values[todo[run]] = field.distance_fold(pts[run], fold)
-        return len(todo)
+    def evaluate_needed():
+        rows = _todo(need, values)
+        pts = _sample_points(rows, page_xyz, lo, h)
+        nonlocal samples
+        samples += len(rows)
+        _scatter(values, rows, field.distance_runs(pts, np.searchsorted(rows, fold_start), folds))
 
-    page_base = [np.ascontiguousarray(pages_xyz[:, axis] * 4) for axis in range(3)]
     report(0.5, f"band: {len(corner)} cells of 2 voxels")
     if prune:
-        samples += evaluate(rows[:, _EVEN])
+        _mark_lattice(need, corner, table, n1, n2, 2)
+        evaluate_needed()
         report(0.7, "band: cell corners")
-        centre = values[rows[:, _CENTRE]][:, None]
-        even = values[rows[:, _VOXEL_EVEN]]                        # (M, 8 voxels)
-        near = np.minimum(np.abs(even), np.abs(centre))
-        far = np.maximum(np.abs(even), np.abs(centre))
-        free = ((even < 0) == (centre < 0)) & (
-            (near > _TWO_BALLS * h * SLACK + 0.05 * h) | (far > _ONE_BALL * h * SLACK + 0.05 * h))
-        need = ~free
-        lattice = np.zeros(rows.shape, bool)        # the lattice points non-free voxels use
-        for v in range(8):
-            lattice[:, _VOXEL_CORNERS[v]] |= need[:, v, None]
-        samples += evaluate(rows[lattice])
+        voxel_need = _prune(need, corner, table, n1, n2, values,
+                            _TWO_BALLS * h * SLACK + 0.05 * h, _ONE_BALL * h * SLACK + 0.05 * h)
     else:
-        samples += evaluate(rows)
-        need = np.ones((len(corner), 8), bool)
+        _mark_lattice(need, corner, table, n1, n2, 1)
+        voxel_need = np.full(len(corner), 255, np.uint8)
+    evaluate_needed()
     report(0.9, "band: voxel corners")
-    # cases of all eight voxels of every cell from its lattice (garbage where not needed)
-    inside = values[rows] < 0                                      # (M, 27)
-    case = np.zeros((len(corner), 8), np.uint8)
-    for c in range(8):
-        case |= inside[:, _VOXEL_CORNERS[:, c]].astype(np.uint8) << c
-    flat = np.flatnonzero(need & (case != 0) & (case != 255))
-    cell, vox = flat // 8, flat % 8
-    case = case.reshape(-1)[flat]
-    voxel_rows = rows.reshape(-1)[cell[:, None] * 27 + _VOXEL_CORNERS[vox]]    # (N, 8)
-    voxels = (corner[cell] + _CHILDREN[vox]).astype(np.int32)
-    # compact: keep only the evaluated samples
-    done = ~np.isnan(values)
-    compact = np.cumsum(done) - 1
+    voxels, rows, case, kept = _surface(corner, corner_block, len(blocks), voxel_need, table, n1, n2, values)
     report(1.0, f"band: {len(voxels)} surface voxels, {samples} samples")
-    return Band(grid=grid, voxels=voxels, corners=compact[voxel_rows], values=values[done],
-                case=case, samples=int(samples),
+    return Band(grid=grid, voxels=voxels, corners=rows, values=kept, case=case,
+                samples=int(samples),
                 mean_shapes=(field.shape_evals - shape_evals) / max(samples, 1))
 
 

@@ -1,38 +1,106 @@
-"""Marching cubes over the band's surface voxels, vectorised, welded by construction.
+"""Marching cubes over the band's surface voxels, compiled (numba), welded by construction.
 
 Each voxel's case (which corners are inside, value < 0) and, for faces whose inside corners are
 diagonal, the asymptotic decider's answer (the bilinear saddle is inside exactly when the inside
 pair's |product| exceeds the outside pair's) pick a row of ``mc_table``. A face's decision uses
 only that face's four values, so the two voxels sharing it agree and the mesh is closed.
 
-Vertices are numbered by the grid edge they lie on (edge 0, 4 or 8 of the surface voxel at its
-lower end; the sample at that end and the axis where that voxel lies past the grid), so every
-voxel around an edge refers to the same vertex: the mesh is welded without any search by
-distance. A vertex that lands exactly on a sample (a value of exactly 0) is merged with the
-others there and triangles that collapse are dropped.
+Vertices are numbered by the grid edge they lie on (the sample at its lower end and its axis),
+through a table over the band's samples, so every voxel around an edge refers to the same
+vertex: the mesh is welded without any search by distance. A vertex that lands exactly on a
+sample (a value of exactly 0) is merged with the others there and triangles that collapse are
+dropped.
 """
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from ..jobs import check
 from . import mc_table as mc
 from .band import Band
 
-_UNIT = np.eye(3)
+
+@njit(cache=True)
+def _rows(case, corners, values, ambiguous, face_corners):
+    """Table row of each voxel: 64 * case + one bit per ambiguous face whose inside corners
+    are joined (the bilinear saddle is inside: the inside diagonal's |product| is larger)."""
+    row = np.empty(len(case), np.int64)
+    for i in range(len(case)):
+        c = np.int64(case[i])
+        r = c * 64
+        if ambiguous[c]:
+            for f in range(6):
+                q0, q1, q2, q3 = face_corners[f, 0], face_corners[f, 1], face_corners[f, 2], face_corners[f, 3]
+                i0, i1 = c >> q0 & 1, c >> q1 & 1
+                if i0 != i1 and i0 == (c >> q2 & 1) and i1 == (c >> q3 & 1):
+                    p02 = abs(values[corners[i, q0]] * values[corners[i, q2]])
+                    p13 = abs(values[corners[i, q1]] * values[corners[i, q3]])
+                    if (p02 > p13) if i0 else (p13 > p02):
+                        r |= 1 << f
+        row[i] = r
+    return row
 
 
-def face_bits(values: np.ndarray, inside: np.ndarray) -> np.ndarray:
-    """(N,) bit 2a + s set where face (a, s) is ambiguous and its inside corners are joined."""
-    bits = np.zeros(len(values), np.int64)
-    for f, q in enumerate(mc.FACE_CORNERS):
-        i0, i1, i2, i3 = (inside[:, c] for c in q)
-        diagonal = (i0 == i2) & (i1 == i3) & (i0 != i1)
-        p02 = np.abs(values[:, q[0]] * values[:, q[2]])
-        p13 = np.abs(values[:, q[1]] * values[:, q[3]])
-        joined = np.where(i0, p02 > p13, p13 > p02)
-        bits |= (diagonal & joined).astype(np.int64) << f
-    return bits
+@njit(cache=True)
+def _triangulate(voxels, corners, values, case, row, count, edges, centre, cut, corner_xyz,
+                 edge_lo, edge_hi, edge_axis, lo, h):
+    """(vertices in world units, faces, the sample each vertex sits exactly on or -1)."""
+    n_faces = 0
+    n_refs = 0
+    for i in range(len(case)):
+        n_faces += count[row[i]]
+        for e in range(12):
+            n_refs += cut[case[i], e]
+    vertex_of = np.full(3 * len(values), -1, np.int64)      # (sample, axis) -> vertex
+    coords = np.empty((n_refs + len(case), 3))                # upper bound, untouched beyond use
+    on_sample = np.empty(n_refs + len(case), np.int64)
+    faces = np.empty((n_faces, 3), np.int64)
+    ids = np.empty(13, np.int64)
+    nv = 0
+    nf = 0
+    for i in range(len(case)):
+        c = case[i]
+        for e in range(12):
+            if not cut[c, e]:
+                continue
+            a = corners[i, edge_lo[e]]
+            axis = edge_axis[e]
+            key = 3 * a + axis
+            v = vertex_of[key]
+            if v < 0:
+                v = nv
+                nv += 1
+                vertex_of[key] = v
+                v0 = np.float64(values[a])
+                b = corners[i, edge_hi[e]]
+                t = v0 / (v0 - np.float64(values[b]))
+                for k in range(3):
+                    x = np.float64(voxels[i, k] + corner_xyz[edge_lo[e], k])
+                    if k == axis:
+                        x += t
+                    coords[v, k] = lo[k] + x * h
+                on_sample[v] = a if t == 0.0 else (b if t == 1.0 else -1)
+            ids[e] = v
+        r = row[i]
+        m = 0
+        for e in range(12):
+            m += centre[r, e]
+        if m:              # a loop triangulated around an extra vertex at its edges' mean
+            for k in range(3):
+                s = 0.0
+                for e in range(12):
+                    if centre[r, e]:
+                        s += coords[ids[e], k]
+                coords[nv, k] = s / m
+            on_sample[nv] = -1
+            ids[12] = nv
+            nv += 1
+        for t in range(count[r]):
+            for k in range(3):
+                faces[nf, k] = ids[edges[r, 3 * t + k]]
+            nf += 1
+    return coords[:nv].copy(), faces, on_sample[:nv].copy()
 
 
 def marching_cubes_band(band: Band, progress=None, cancel=None):
@@ -41,82 +109,21 @@ def marching_cubes_band(band: Band, progress=None, cancel=None):
     tb = mc.table()
     if not len(band.voxels):
         return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
-    n = len(band.voxels)
-    corner_rows = band.corners.reshape(-1)
-    case = band.case.astype(np.int64)
-    row = case * 64
-    amb = np.flatnonzero(tb.ambiguous[case])
-    if len(amb):
-        vals = band.values[band.corners[amb]]
-        row[amb] += face_bits(vals, vals < 0)
+    corners = np.ascontiguousarray(band.corners, np.int64)
+    values = np.ascontiguousarray(band.values, np.float32)
+    case = np.ascontiguousarray(band.case, np.uint8)
+    row = _rows(case, corners, values, tb.ambiguous, mc.FACE_CORNERS)
     check(cancel)
     if progress:
-        progress(0.3, f"marching cubes: {n} voxels")
-
-    flat = np.flatnonzero(tb.cut[case])                            # voxel * 12 + edge
-    r, e = flat // 12, flat % 12
-    lo = corner_rows[r * 8 + mc.EDGE_LO[e]]
-    # a cut edge is edge 0, 4 or 8 (along x, y, z from corner 0) of the voxel whose corner 0 is
-    # its lower end; that voxel is a surface voxel unless it lies past the grid's upper faces
-    first_of = np.full(len(band.values), -1, np.int64)
-    first_of[band.corners[:, 0]] = np.arange(n)
-    canonical = first_of[lo]
-    if np.all(canonical >= 0):
-        own = tb.cut[case][:, [0, 4, 8]].reshape(-1)                  # (N * 3,)
-        number = np.cumsum(own, dtype=np.int64) - 1
-        vid = number[canonical * 3 + mc.EDGE_AXIS[e]]
-        mine = np.flatnonzero(own)
-        r1, axis1 = mine // 3, mine % 3
-        n_vertices = len(mine)
-        lo1 = band.corners[r1, 0]
-        hi1 = band.corners[r1, 1 << axis1]
-        coords = band.voxels[r1].astype(np.float64)
-    else:                # the surface reaches the grid's upper faces: number (sample, axis) pairs
-        key = lo * 3 + mc.EDGE_AXIS[e]
-        used = np.zeros(3 * len(band.values), bool)
-        used[key] = True
-        number = np.cumsum(used, dtype=np.int64) - 1
-        vid = number[key]
-        n_vertices = int(number[-1]) + 1
-        one = np.empty(n_vertices, np.int64)          # each vertex from one voxel that uses it
-        one[vid] = np.arange(len(vid))
-        r1, e1, lo1 = r[one], e[one], lo[one]
-        axis1 = mc.EDGE_AXIS[e1]
-        hi1 = corner_rows[r1 * 8 + mc.EDGE_HI[e1]]
-        coords = (band.voxels[r1] + mc.CORNERS[mc.EDGE_LO[e1]]).astype(np.float64)
-    v0 = band.values[lo1].astype(np.float64)
-    v1 = band.values[hi1].astype(np.float64)
-    t = v0 / (v0 - v1)
-    coords[np.arange(n_vertices), axis1] += t
-    per_voxel = np.full(n * 13, -1, np.int64)
-    per_voxel[r * 13 + e] = vid
-    per_voxel = per_voxel.reshape(n, 13)
-
-    # loops that need an extra vertex: at the mean of their edges' vertices
-    centre_rows = tb.centre[row]
-    extra = np.flatnonzero(centre_rows.any(1))
-    if len(extra):
-        m = centre_rows[extra]
-        ids = np.where(m, per_voxel[extra, :12], 0)
-        mean = (coords[ids] * m[..., None]).sum(1) / m.sum(1, keepdims=True)
-        per_voxel[extra, 12] = n_vertices + np.arange(len(extra))
-        coords = np.concatenate([coords, mean])
-    check(cancel)
-
-    # triangles: the row's edge triples, through the voxel's vertex ids
-    count = tb.count[row].astype(np.int64)
-    tri_voxel = np.repeat(np.arange(n), count)
-    first = np.cumsum(count) - count
-    k = np.arange(len(tri_voxel)) - first[tri_voxel]
-    width = tb.edges.shape[1]
-    local = tb.edges.reshape(-1)[(row[tri_voxel] * width + 3 * k)[:, None] + np.arange(3)]
-    faces = per_voxel.reshape(-1)[tri_voxel[:, None] * 13 + local]
-
-    on_sample = (t == 0) | (t == 1)
-    if on_sample.any():
-        sample = np.where(t == 0, lo1, hi1)[on_sample]
-        coords, faces = _merge_on_samples(coords, faces, np.flatnonzero(on_sample), sample)
-    return grid.lo + coords * grid.voxel, faces
+        progress(0.3, f"marching cubes: {len(case)} voxels")
+    coords, faces, on_sample = _triangulate(
+        np.ascontiguousarray(band.voxels, np.int32), corners, values, case, row, tb.count,
+        tb.edges, tb.centre, tb.cut, mc.CORNERS, mc.EDGE_LO, mc.EDGE_HI, mc.EDGE_AXIS,
+        np.asarray(grid.lo, np.float64), float(grid.voxel))
+    merged = np.flatnonzero(on_sample >= 0)
+    if len(merged):
+        coords, faces = _merge_on_samples(coords, faces, merged, on_sample[merged])
+    return coords, faces
 
 
 def _merge_on_samples(coords, faces, vertex, sample):

@@ -93,27 +93,52 @@ class SceneField:
         return self._run(self.st64 if precise else self.st, points, precise)
 
     def _run(self, st, points: np.ndarray, precise: bool = False) -> np.ndarray:
-        from ..evaluate import evaluate_tensors
-        torch = self.torch
-        dtype = torch.float64 if precise else self.dtype
-        pts = torch.as_tensor(np.ascontiguousarray(points), dtype=dtype).reshape(-1, 3)
+        dtype = self.torch.float64 if precise else self.dtype
+        pts = self.torch.as_tensor(np.ascontiguousarray(points), dtype=dtype).reshape(-1, 3)
         out = np.empty(len(pts), np.float64 if precise else np.float32)
         self.samples += len(pts)
+        self._evaluate(pts, out, [(st, start, min(start + CHUNK, len(pts)))
+                                  for start in range(0, len(pts), CHUNK)])
+        return out
 
-        def one(start):
+    def distance_runs(self, points: np.ndarray, starts, folds) -> np.ndarray:
+        """float32 distances at points (N, 3) sorted by fold: rows starts[g]:starts[g + 1]
+        through folds[g] (see ``plan``). All folds' chunks go to the workers at once."""
+        pts = self.torch.as_tensor(np.ascontiguousarray(points, np.float32)).reshape(-1, 3)
+        out = np.empty(len(pts), np.float32)
+        self.samples += len(pts)
+        tasks = []
+        for g, fold in enumerate(folds):
+            a, b = int(starts[g]), int(starts[g + 1])
+            if b <= a:
+                continue
+            self.shape_evals += len(fold) * (b - a)
+            if not fold:
+                out[a:b] = EMPTY
+                continue
+            st = self.subset(fold)
+            tasks += [(st, start, min(start + CHUNK, b)) for start in range(a, b, CHUNK)]
+        self._evaluate(pts, out, tasks)
+        return out
+
+    def _evaluate(self, pts, out: np.ndarray, tasks) -> None:
+        """out[a:b] = distances of pts[a:b] through st, for each task (st, a, b)."""
+        from ..evaluate import evaluate_tensors
+        torch = self.torch
+
+        def one(task):
+            st, a, b = task
             with torch.no_grad():
-                d, _ = evaluate_tensors(st, pts[start:start + CHUNK], with_colour=False)
-            out[start:start + CHUNK] = d.numpy()
+                d, _ = evaluate_tensors(st, pts[a:b], with_colour=False)
+            out[a:b] = d.numpy()
 
-        starts = range(0, len(pts), CHUNK)
-        if self.workers > 1 and len(starts) > 1:
+        if self.workers > 1 and len(tasks) > 1:
             # torch drops the GIL inside each op, so chunks run on separate cores without the
             # intra-op thread pool (whose spinning stalls on a loaded machine, see torch_threads)
-            list(self._pool().map(one, starts))
+            list(self._pool().map(one, tasks))
         else:
-            for start in starts:
-                one(start)
-        return out
+            for task in tasks:
+                one(task)
 
     def _pool(self):
         if self._executor is None:
