@@ -141,9 +141,8 @@ def _build(field, scene, resolution, voxel, triangles, sharp, bounds, measure, p
                 report["decimation"]["before"] = before
         _stage(progress, cancel, 0.8, "colours and normals")
         t = time.perf_counter()
-        _, colours, grad = field.attributes_near(vertices, 2 * grid.voxel,
-                                                 grid.block * grid.voxel, grid.lo)
-        normals = grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-12)
+        colours, normals = field.attributes_planned(vertices, band.plan, grid.lo,
+                                                    grid.block * grid.voxel, grid.blocks)
         mesh = to_trimesh(vertices, faces, normals, colours)
         times["attributes"] = time.perf_counter() - t
         _cpu(times, "attributes")

@@ -50,6 +50,8 @@ class Band:
     case: np.ndarray           # (N,) uint8: bit c set where corner c is inside (value < 0)
     samples: int               # field evaluations spent (all levels)
     mean_shapes: float         # shapes per evaluation after culling
+    plan: Plan | None = None   # the fold of each of the grid's blocks (dense), exact near the
+    #                            surface in that block: for colours and normals at the vertices
 
     def rows_of(self, voxels: np.ndarray) -> np.ndarray:
         """Rows of `voxels` (M, 3) in `self.voxels`, -1 for voxels the surface does not cross."""
@@ -180,24 +182,37 @@ def _mark_lattice(need, corner, table, n1, n2, step):
 
 
 @njit(cache=True)
+def _lattice(table, n1, n2, x, y, z, rows):
+    """rows[9a + 3b + c] = the row of sample (x + a, y + b, z + c), a, b, c in 0..2."""
+    for a in range(3):
+        pa = ((x + a) >> 2) * n1
+        la = ((x + a) & 3) * 16
+        for b in range(3):
+            pb = (pa + ((y + b) >> 2)) * n2
+            lb = la + ((y + b) & 3) * 4
+            for c in range(3):
+                rows[9 * a + 3 * b + c] = np.int64(table[pb + ((z + c) >> 2)]) * 64 + lb + ((z + c) & 3)
+
+
+@njit(cache=True)
 def _prune(need, corner, table, n1, n2, values, two_balls, one_ball):
     """(M,) uint8, bit v set where voxel v of cell m may hold surface (see the module doc);
     marks the eight corners of each such voxel in `need`."""
     out = np.zeros(len(corner), np.uint8)
+    rows = np.empty(27, np.int64)
     for i in range(len(corner)):
-        x, y, z = corner[i, 0], corner[i, 1], corner[i, 2]
-        centre = values[_page_index(table, n1, n2, x + 1, y + 1, z + 1)]
+        _lattice(table, n1, n2, corner[i, 0], corner[i, 1], corner[i, 2], rows)
+        centre = values[rows[13]]
         for v in range(8):
             vx, vy, vz = v >> 2 & 1, v >> 1 & 1, v & 1
-            e = values[_page_index(table, n1, n2, x + 2 * vx, y + 2 * vy, z + 2 * vz)]
+            e = values[rows[18 * vx + 6 * vy + 2 * vz]]
             near = min(abs(e), abs(centre))
             far = max(abs(e), abs(centre))
             if (e < 0) == (centre < 0) and (near > two_balls or far > one_ball):
                 continue
             out[i] |= np.uint8(1 << v)
             for c in range(8):
-                need[_page_index(table, n1, n2, x + vx + (c & 1), y + vy + (c >> 1 & 1),
-                                 z + vz + (c >> 2 & 1))] = True
+                need[rows[9 * (vx + (c & 1)) + 3 * (vy + (c >> 1 & 1)) + vz + (c >> 2 & 1)]] = True
     return out
 
 
@@ -250,46 +265,54 @@ def _surface(corner, block, n_blocks, voxel_need, table, n1, n2, values):
     for i in range(len(block)):
         order[first[block[i]]] = i
         first[block[i]] += 1
-    cases = np.zeros((len(corner), 8), np.uint8)
-    n = 0
-    for i in range(len(corner)):
-        for v in range(8):
-            if voxel_need[i] >> v & 1:
-                x, y, z = corner[i, 0] + (v >> 2 & 1), corner[i, 1] + (v >> 1 & 1), corner[i, 2] + (v & 1)
-                case = 0
-                for c in range(8):
-                    r = _page_index(table, n1, n2, x + (c & 1), y + (c >> 1 & 1), z + (c >> 2 & 1))
-                    if values[r] < 0:
-                        case |= 1 << c
-                cases[i, v] = case
-                if case != 0 and case != 255:
-                    n += 1
     compact = np.empty(len(values), np.int64)
+    kept = np.empty(len(values), np.float32)
     k = 0
     for r in range(len(values)):
         if not np.isnan(values[r]):
             compact[r] = k
+            kept[k] = values[r]
             k += 1
-    kept = np.empty(k, np.float32)
-    for r in range(len(values)):
-        if not np.isnan(values[r]):
-            kept[compact[r]] = values[r]
+    kept = kept[:k].copy()
+    cases = np.zeros((len(corner), 8), np.uint8)
+    rows = np.empty(27, np.int64)
+    inside = np.empty(27, np.bool_)
+    n = 0
+    for i in range(len(corner)):
+        if voxel_need[i] == 0:
+            continue
+        _lattice(table, n1, n2, corner[i, 0], corner[i, 1], corner[i, 2], rows)
+        for q in range(27):
+            inside[q] = values[rows[q]] < 0
+        for v in range(8):
+            if voxel_need[i] >> v & 1:
+                base = 9 * (v >> 2 & 1) + 3 * (v >> 1 & 1) + (v & 1)
+                case = 0
+                for c in range(8):
+                    if inside[base + 9 * (c & 1) + 3 * (c >> 1 & 1) + (c >> 2 & 1)]:
+                        case |= 1 << c
+                cases[i, v] = case
+                if case != 0 and case != 255:
+                    n += 1
     voxels = np.empty((n, 3), np.int32)
-    rows = np.empty((n, 8), np.int64)
+    out_rows = np.empty((n, 8), np.int64)
     case_out = np.empty(n, np.uint8)
     k = 0
     for i in order:
+        if voxel_need[i] == 0:
+            continue
+        _lattice(table, n1, n2, corner[i, 0], corner[i, 1], corner[i, 2], rows)
         for v in range(8):
             case = cases[i, v]
             if voxel_need[i] >> v & 1 and case != 0 and case != 255:
-                x, y, z = corner[i, 0] + (v >> 2 & 1), corner[i, 1] + (v >> 1 & 1), corner[i, 2] + (v & 1)
-                voxels[k, 0], voxels[k, 1], voxels[k, 2] = x, y, z
+                vx, vy, vz = v >> 2 & 1, v >> 1 & 1, v & 1
+                voxels[k, 0], voxels[k, 1], voxels[k, 2] = corner[i, 0] + vx, corner[i, 1] + vy, corner[i, 2] + vz
                 for c in range(8):
-                    rows[k, c] = compact[_page_index(table, n1, n2, x + (c & 1), y + (c >> 1 & 1),
-                                                     z + (c >> 2 & 1))]
+                    out_rows[k, c] = compact[rows[9 * (vx + (c & 1)) + 3 * (vy + (c >> 1 & 1))
+                                                 + vz + (c >> 2 & 1)]]
                 case_out[k] = case
                 k += 1
-    return voxels, rows, case_out, kept
+    return voxels, out_rows, case_out, kept
 
 
 # --- the band ---------------------------------------------------------------------------------
@@ -319,11 +342,11 @@ def build_band(field: SceneField, grid: Grid, progress=None, cancel=None, cull: 
                                  indexing="ij"), -1).reshape(-1, 3)
     samples = 0
     shape_evals = field.shape_evals
-    for level in range(levels, -1, -1):
+    whole = [field.full_fold]
+    for level in range(levels, -1, -1):      # a few thousand cells: the full fold, one call
         size = b * (1 << level) * h
-        box_lo = grid.lo + cells * size
-        d = field.distance_in_boxes(box_lo + size / 2, np.arange(len(cells)), box_lo,
-                                    box_lo + size, _radius(size, h) + 2 * h, cull)
+        d = field.distance_runs((grid.lo + (cells + 0.5) * size).astype(np.float32),
+                                [0, len(cells)], whole)
         samples += len(cells)
         cells = cells[np.abs(d) <= _radius(size, h)]
         report(0.1 * (levels - level + 1) / (levels + 1), f"band: {len(cells)} cells")
@@ -407,7 +430,7 @@ def build_band(field: SceneField, grid: Grid, progress=None, cancel=None, cull: 
     report(1.0, f"band: {len(voxels)} surface voxels, {samples} samples")
     return Band(grid=grid, voxels=voxels, corners=rows, values=kept, case=case,
                 samples=int(samples),
-                mean_shapes=(field.shape_evals - shape_evals) / max(samples, 1))
+                mean_shapes=(field.shape_evals - shape_evals) / max(samples, 1), plan=plan)
 
 
 def band_from_samples(grid: Grid, values: np.ndarray) -> Band:

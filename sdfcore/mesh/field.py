@@ -157,56 +157,68 @@ class SceneField:
         except Exception:
             pass
 
-    def attributes_near(self, points: np.ndarray, reach: float, block: float, origin):
-        """`attributes` (float32) for points near the surface, culled per `block`-sized box.
+    def attributes(self, points: np.ndarray, precise: bool = True, colour: bool = True, st=None):
+        """(distance (N,), colour (N, 3) in [0, 1] or None, gradient (N, 3)) by autograd."""
+        torch = self.torch
+        st = st if st is not None else (self.st64 if precise else self.st)
+        dtype = torch.float64 if precise else self.dtype
+        pts = torch.as_tensor(np.ascontiguousarray(points), dtype=dtype).reshape(-1, 3)
+        n = len(pts)
+        d, c, g = np.empty(n), np.empty((n, 3)) if colour else None, np.empty((n, 3))
+        self._attributes(pts, d, c, g, [(st, a, min(a + CHUNK, n)) for a in range(0, n, CHUNK)])
+        return d, c, g
+
+    def attributes_planned(self, points: np.ndarray, plan: "Plan", origin, block: float, blocks):
+        """(colour (N, 3) in [0, 1], unit normal (N, 3)) at points near the surface, each
+        through the fold of the grid block it lies in (``plan.group_of_box`` dense over the
+        blocks, as ``Band.plan``), float32, both from one autograd pass.
 
         Exact for hard folds (see the module doc: a culled shape never wins at a point whose
         distance is below the reach, so neither its distance nor its colour matters there).
         """
-        if len(self.shapes) == 1:
-            return self.attributes(points, precise=False)
-        cell = np.maximum(np.floor((points - origin) / block).astype(np.int64), 0)
-        dims = cell.max(0) + 1
-        linear = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
-        present = np.zeros(int(np.prod(dims)), bool)        # a flag per box: no sorting
-        present[linear] = True
-        keys = np.flatnonzero(present)
-        box_of = np.cumsum(present) - 1
-        owner = box_of[linear]
-        boxes = np.stack([keys // (dims[1] * dims[2]), keys // dims[2] % dims[1], keys % dims[2]], 1)
-        lo = origin + boxes * block
-        plan = self.plan(lo, lo + block, reach)
-        d, c, g = np.empty(len(points)), np.empty((len(points), 3)), np.empty((len(points), 3))
-        group = plan.group_of_box[owner.reshape(-1)]
-        for gi, kept in enumerate(plan.folds):
-            sel = np.flatnonzero(group == gi)
-            if not len(sel):
-                continue
-            if not kept:            # cannot happen next to a surface; evaluate in full anyway
-                kept = self.full_fold
-            st = self.subset(kept)
-            d[sel], c[sel], g[sel] = self.attributes(points[sel], precise=False, st=st)
-        return d, c, g
+        nb = np.asarray(blocks, np.int64)
+        cell = np.clip(np.floor((points - origin) / block).astype(np.int64), 0, nb - 1)
+        fold = plan.group_of_box[(cell[:, 0] * nb[1] + cell[:, 1]) * nb[2] + cell[:, 2]]
+        order = np.argsort(fold.astype(np.int16), kind="stable")     # radix sort
+        starts = np.searchsorted(fold[order], np.arange(len(plan.folds) + 1))
+        pts = self.torch.as_tensor(np.ascontiguousarray(points[order], np.float32))
+        n = len(pts)
+        colour, normal = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
+        tasks = []
+        for g, kept in enumerate(plan.folds):
+            st = self.subset(kept or self.full_fold)    # empty: cannot be next to a surface
+            tasks += [(st, a, min(a + CHUNK, starts[g + 1]))
+                      for a in range(starts[g], starts[g + 1], CHUNK)]
+        self._attributes(pts, None, colour, normal, tasks, unit=True)
+        out_c, out_n = np.empty_like(colour), np.empty_like(normal)
+        out_c[order], out_n[order] = colour, normal
+        return out_c, out_n
 
-    def attributes(self, points: np.ndarray, precise: bool = True, colour: bool = True, st=None):
-        """(distance (N,), colour (N, 3) in [0, 1] or None, gradient (N, 3)) by autograd."""
+    def _attributes(self, pts, d_out, c_out, g_out, tasks, unit: bool = False) -> None:
+        """For each task (st, a, b): distance, colour (clipped to [0, 1]) and gradient (or unit
+        normal) of pts[a:b] through st into the given arrays (None: not wanted)."""
         from ..evaluate import evaluate_tensors
         torch = self.torch
-        st = st if st is not None else (self.st64 if precise else self.st)
-        dtype = torch.float64 if precise else self.dtype
-        pts_all = torch.as_tensor(np.ascontiguousarray(points), dtype=dtype).reshape(-1, 3)
-        n = len(pts_all)
-        d_out, c_out, g_out = np.empty(n), np.empty((n, 3)), np.empty((n, 3))
-        self.samples += n
-        for start in range(0, n, CHUNK):
-            p = pts_all[start:start + CHUNK].clone().requires_grad_(True)
-            d, c = evaluate_tensors(st, p, with_colour=colour)
+        self.samples += len(pts)
+
+        def one(task):
+            st, a, b = task
+            p = pts[a:b].clone().requires_grad_(True)
+            d, c = evaluate_tensors(st, p, with_colour=c_out is not None)
             (g,) = torch.autograd.grad(d.sum(), p)
-            sl = slice(start, start + len(p))
-            d_out[sl], g_out[sl] = d.detach().numpy(), g.numpy()
-            if colour:
-                c_out[sl] = c.detach().numpy()
-        return d_out, (np.clip(c_out, 0.0, 1.0) if colour else None), g_out
+            if unit:
+                g = g / torch.linalg.vector_norm(g, dim=1, keepdim=True).clamp_min(1e-12)
+            g_out[a:b] = g.numpy()
+            if d_out is not None:
+                d_out[a:b] = d.detach().numpy()
+            if c_out is not None:
+                c_out[a:b] = c.detach().clamp(0.0, 1.0).numpy()
+
+        if self.workers > 1 and len(tasks) > 1:
+            list(self._pool().map(one, tasks))
+        else:
+            for task in tasks:
+                one(task)
 
     # --- culled evaluation ------------------------------------------------------------------
 
@@ -295,47 +307,6 @@ class SceneField:
         folds = [self.reduced_fold(k) for k in keys]
         folds = [self.full_fold if f is None else f for f in folds]
         return Plan(group_of_box.reshape(-1), folds)
-
-    def distance_planned(self, points: np.ndarray, owner: np.ndarray, plan: "Plan") -> np.ndarray:
-        """Distances at points (N, 3), point n lying in box owner[n] of the plan's boxes."""
-        return self.distance_grouped(points, plan.group_of_box[owner], plan)
-
-    def distance_grouped(self, points: np.ndarray, group: np.ndarray, plan: "Plan") -> np.ndarray:
-        """Distances at points (N, 3), point n evaluated with the plan's fold group[n].
-
-        Points sharing a fold are evaluated together, so the per-call cost of torch is paid once
-        per distinct shape subset, not once per box.
-        """
-        self.shape_evals += sum(len(f) * c for f, c in
-                                zip(plan.folds, np.bincount(group, minlength=len(plan.folds))))
-        if len(plan.folds) == 1 and plan.folds[0] == self.full_fold:
-            return self._run(self.st, points)
-        out = np.empty(len(points), np.float32)
-        if len(plan.folds) <= 8:           # a few passes beat sorting a million points
-            selections = ((g, np.flatnonzero(group == g)) for g in range(len(plan.folds)))
-        else:
-            order = np.argsort(group, kind="stable")
-            bounds = np.searchsorted(group[order], np.arange(len(plan.folds) + 1))
-            selections = ((g, order[bounds[g]:bounds[g + 1]]) for g in range(len(plan.folds)))
-        for g, sel in selections:
-            kept = plan.folds[g]
-            if not len(sel):
-                continue
-            if not kept:
-                out[sel] = EMPTY
-                continue
-            out[sel] = self._run(self.subset(kept), points[sel])
-        return out
-
-    def distance_fold(self, points: np.ndarray, fold) -> np.ndarray:
-        """Distances at points (N, 3) through one reduced fold (see ``plan``)."""
-        self.shape_evals += len(fold) * len(points)
-        if not fold:
-            return np.full(len(points), EMPTY, np.float32)
-        return self._run(self.subset(fold), points)
-
-    def distance_in_boxes(self, points, owner, box_lo, box_hi, reach, cull: bool = True):
-        return self.distance_planned(points, owner, self.plan(box_lo, box_hi, reach, cull))
 
 
 class Plan:
