@@ -22,12 +22,12 @@ uniform vec4 u_rect;   // normalised device coordinates (x0, y0, x1, y1)
 void main() {
     // a triangle strip over the rectangle: corner bits of the vertex index
     vec2 c = vec2(gl_VertexID & 1, gl_VertexID >> 1);
-    gl_Position = vec4(mix(u_rect.xy, u_rect.zw, c), 0.0, 1.0);
+    gl_Position = vec4(mix(u_rect.xy, u_rect.zw, c), 1.0, 1.0);
 }
 """
 POLYGON_VERTEX = GLSL_VERSION + """
 uniform vec2 u_polygon[8];   // a convex polygon (NDC), drawn as a triangle fan
-void main() { gl_Position = vec4(u_polygon[gl_VertexID], 0.0, 1.0); }
+void main() { gl_Position = vec4(u_polygon[gl_VertexID], 1.0, 1.0); }
 """
 TILES_VERTEX = GLSL_VERSION + """
 in vec2 in_pos;        // corners of screen tiles, normalised device coordinates
@@ -63,11 +63,11 @@ def deferred_capacity(n: int) -> int:
 def deferred_source(pass_name: str, index: int | None = None, capacity: int = 64) -> str:
     """Fragment source of one deferred pass: for shape type `index`, or the resolve pass."""
     head = GLSL_VERSION + "precision highp float;\n"
-    if pass_name in ("resolve", "sky"):
+    if pass_name in ("resolve", "sky", "depth", "light"):
         return head + f"#define PASS_{pass_name.upper()}\n" + shader_text("deferred.glsl")
     if pass_name not in DEFERRED_PASSES:
         raise ValueError(f"unknown deferred pass {pass_name!r}: one of {DEFERRED_PASSES}, "
-                         "resolve or sky")
+                         "resolve, sky, depth or light")
     p = prims.get(index)
     args = ", ".join(["q"] + [_slot("u_index", sl.index) for sl in p.slots])
     return (head + f"#define PASS_{pass_name.upper()}\n" + select({p.fn}) + "\n"
@@ -109,16 +109,35 @@ def _sphere_rects(camera, centres: np.ndarray, radii: np.ndarray, width: int, he
     return out
 
 
-def impostor_rects(scene: Scene, width: int, height: int, spheres=None) -> dict[str, np.ndarray]:
+def local_boxes(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per visible shape its primitive's local box (lo, hi: (n, 3)), rotation (n, 3, 3) and
+    position (n, 3): a world point p is in the box when rot.T @ (p - position) is."""
+    shapes = scene.visible_shapes()
+    boxes = [s.primitive.bounds(s.dims) for s in shapes]
+    lo = np.array([b[0] for b in boxes], float).reshape(-1, 3)
+    hi = np.array([b[1] for b in boxes], float).reshape(-1, 3)
+    rot = np.array([s.rotation_matrix() for s in shapes], float).reshape(-1, 3, 3)
+    pos = np.array([s.position for s in shapes], float).reshape(-1, 3)
+    return lo, hi, rot, pos
+
+
+def box_corners(lo: np.ndarray, hi: np.ndarray, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """The eight world corners (n, 8, 3) of oriented boxes."""
+    local = np.stack([np.where(np.array(bits, bool), hi, lo) for bits in np.ndindex(2, 2, 2)], axis=1)
+    return np.einsum("nij,nkj->nki", rot, local) + pos[:, None, :]
+
+
+def impostor_rects(scene: Scene, width: int, height: int, spheres=None, boxes=None) -> dict[str, np.ndarray]:
     """Per visible shape and deferred pass, the screen rectangle (NDC) its fragments can be in.
 
-    primary: the shape's padded bounding sphere (deferred.glsl's shapeSphere) and padded world
-    box. shadow: the
-    points whose ray toward the light meets that sphere, i.e. the sphere swept away from the
-    light to where the ray leaves the scene's bound. ao: the points within AO_REACH of both.
-    A rectangle with x0 >= x1 or y0 >= y1 is off screen and is not drawn. shadow_polygon: per
-    shape the convex hull (NDC, may reach off screen) of the swept sphere's end rectangles, the
-    shadow pass's tighter outline inside its rectangle.
+    primary: the shape's padded bounding sphere (deferred.glsl's shapeSphere) and padded
+    oriented box (its primitive's local box, grown as the sphere is). shadow: the points whose
+    ray toward the light meets that sphere, i.e. the sphere swept away from the light to where
+    the ray leaves the scene's bound. ao: the points within AO_REACH of both. A rectangle with
+    x0 >= x1 or y0 >= y1 is off screen and is not drawn. shadow_polygon: per shape the convex
+    hull (NDC, 8 vertices counter-clockwise, some repeated; may reach off screen) of the swept
+    sphere's or the swept box's end rectangles, whichever is smaller: the shadow pass's tighter
+    outline inside its rectangle. `boxes`: local_boxes(scene), if already computed.
     """
     spheres = spheres or shape_spheres(scene)
     centres = np.array([c for c, _ in spheres], float).reshape(-1, 3)
@@ -127,14 +146,15 @@ def impostor_rects(scene: Scene, width: int, height: int, spheres=None) -> dict[
     reach = np.linalg.norm(centres - np.asarray(scene.camera.position, float), axis=1) + radii
     radii = radii + 0.05 + 2.0 * eps * np.maximum(1.0, reach)
     pad = (radii - np.array([rad for _, rad in spheres], float))[:, None]
-    boxes = [s.world_bounds() for s in scene.visible_shapes()]
-    lo = np.array([b[0] for b in boxes], float).reshape(-1, 3) - pad
-    hi = np.array([b[1] for b in boxes], float).reshape(-1, 3) + pad
-    # the sphere's rectangle and the world box's, whichever is tighter along each side
-    primary = _intersect_rects(_sphere_rects(scene.camera, centres, radii, width, height),
-                               _box_rects(scene.camera, lo, hi, width, height))
-    ao = _intersect_rects(_sphere_rects(scene.camera, centres, radii + AO_REACH, width, height),
-                          _box_rects(scene.camera, lo - AO_REACH, hi + AO_REACH, width, height))
+    lo, hi, rot, pos = boxes if boxes is not None else local_boxes(scene)
+    corners = box_corners(lo - pad, hi + pad, rot, pos)
+    reach_corners = box_corners(lo - pad - AO_REACH, hi + pad + AO_REACH, rot, pos)
+    cam = scene.camera
+    # the sphere's rectangle and the box's, whichever is tighter along each side
+    primary = _intersect_rects(_sphere_rects(cam, centres, radii, width, height),
+                               _box_rects(cam, corners, width, height))
+    ao = _intersect_rects(_sphere_rects(cam, centres, radii + AO_REACH, width, height),
+                          _box_rects(cam, reach_corners, width, height))
     toward = -np.asarray(scene.light.direction, float)
     toward /= np.linalg.norm(toward)
     bx, by, bz, br = scene_bound(scene, spheres)
@@ -143,37 +163,33 @@ def impostor_rects(scene: Scene, width: int, height: int, spheres=None) -> dict[
     # a hit point x - s * toward (x in the sphere) lies in the bound, so the centre's point
     # c - s * toward lies within br + radius of the bound's centre: that sphere's exit caps s
     length = -b + np.sqrt(np.maximum(b * b - (oc * oc).sum(1) + (br + radii) ** 2, 0.0))
-    near = _sphere_rects(scene.camera, centres, radii, width, height, clip=False)
-    far = _sphere_rects(scene.camera, centres - np.outer(length, toward), radii, width, height,
-                        clip=False)
+    near = _sphere_rects(cam, centres, radii, width, height, clip=False)
+    sweep = np.outer(length, toward)
+    far = _sphere_rects(cam, centres - sweep, radii, width, height, clip=False)
     shadow = np.clip(np.concatenate([np.minimum(near[:, :2], far[:, :2]),
                                      np.maximum(near[:, 2:], far[:, 2:])], axis=1), -1.0, 1.0)
     shadow[(shadow[:, 0] >= shadow[:, 2]) | (shadow[:, 1] >= shadow[:, 3])] = (1, 1, 1, 1)
-    # the same sweep of the world box: each hull holds the shadow region, keep the smaller
-    sweep = np.outer(length, toward)[:, None, :]
-    box_near = _box_rects(scene.camera, lo, hi, width, height, clip=False)
-    box_far = _box_rects(scene.camera, lo - sweep[:, 0], hi - sweep[:, 0], width, height, clip=False)
-    polygons = [min((_hull(a, b), _hull(c, d)), key=_area)
-                for a, b, c, d in zip(near, far, box_near, box_far)]
-    return {"primary": primary, "shadow": shadow, "ao": ao, "shadow_polygon": polygons}
+    # the same sweep of the box: each hull holds the shadow region, keep the smaller
+    box_near = _box_rects(cam, corners, width, height, clip=False)
+    box_far = _box_rects(cam, corners - sweep[:, None, :], width, height, clip=False)
+    spheres_hull, boxes_hull = _hulls(near, far), _hulls(box_near, box_far)
+    smaller = (_areas(boxes_hull) < _areas(spheres_hull))[:, None, None]
+    return {"primary": primary, "shadow": shadow, "ao": ao,
+            "shadow_polygon": np.where(smaller, boxes_hull, spheres_hull)}
 
 
-def _area(poly: np.ndarray) -> float:
-    """Rough on-screen area of a polygon (vertices clamped to the screen): which of two
-    conservative outlines to draw."""
-    if len(poly) < 3:
-        return 0.0
-    x, y = np.clip(poly[:, 0], -1, 1), np.clip(poly[:, 1], -1, 1)
-    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+def _areas(polys: np.ndarray) -> np.ndarray:
+    """Rough on-screen areas of polygons (n, k, 2) (vertices clamped to the screen): which of
+    two conservative outlines to draw."""
+    x, y = np.clip(polys[..., 0], -1, 1), np.clip(polys[..., 1], -1, 1)
+    return 0.5 * np.abs((x * np.roll(y, -1, axis=1) - y * np.roll(x, -1, axis=1)).sum(1))
 
 
-def _box_rects(camera, lo: np.ndarray, hi: np.ndarray, width: int, height: int,
-               clip: bool = True) -> np.ndarray:
-    """Screen rectangles (NDC, padded) of world boxes: their corners' projections' bounds, or
-    the whole screen for a box reaching behind the eye (clip=False: not clipped to the screen)."""
+def _box_rects(camera, corners: np.ndarray, width: int, height: int, clip: bool = True) -> np.ndarray:
+    """Screen rectangles (NDC, padded) of boxes given by their world corners (n, 8, 3): the
+    corners' projections' bounds, or the whole screen for a box reaching behind the eye
+    (clip=False: not clipped to the screen)."""
     f, r, u = camera.basis()
-    corners = np.stack([np.where(np.array(bits, bool), hi, lo)
-                        for bits in np.ndindex(2, 2, 2)], axis=1)          # (n, 8, 3)
     rel = corners - np.asarray(camera.position, float)
     z = rel @ f
     th = math.tan(math.radians(camera.fov_y) / 2)
@@ -191,24 +207,31 @@ def _intersect_rects(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.concatenate([np.maximum(a[:, :2], b[:, :2]), np.minimum(a[:, 2:], b[:, 2:])], axis=1)
 
 
-def _hull(a, b) -> np.ndarray:
-    """Convex hull (counter-clockwise, <= 8 points) of two rectangles' corners: it holds the
-    projection of the swept sphere (the hull of its two end spheres' projections) and, for a
-    sweep across the view, a fraction of the pair's bounding rectangle."""
-    pts = sorted({(float(x), float(y)) for r in (a, b) for x in (r[0], r[2]) for y in (r[1], r[3])})
-    if len(pts) < 3:
-        return np.zeros((0, 2))
+def _hulls(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Convex hulls (n, 8, 2), counter-clockwise, of pairs of rectangles (n, 4 each): they
+    hold the projection of a swept sphere (the hull of its end spheres' projections) and, for
+    a sweep across the view, a fraction of the pair's bounding rectangle.
 
-    def half(points):
-        out = []
-        for p in points:
-            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
-                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0:
-                out.pop()
-            out.append(p)
-        return out[:-1]
-    return np.array(half(pts) + half(pts[::-1]))
+    The hull of two axis-aligned rectangles is their bounding rectangle with up to four
+    corners cut: at each corner, the rectangle reaching furthest along one side meets the one
+    reaching furthest along the other; where one rectangle reaches both, the corner stays
+    (as two equal vertices)."""
+    def pick(side: int, sign: float, tie: int, tie_sign: float) -> np.ndarray:
+        # which rectangle reaches furthest along `side`, ties broken along `tie`
+        da, db = sign * (a[:, side] - b[:, side]), tie_sign * (a[:, tie] - b[:, tie])
+        return ((da > 0) | ((da == 0) & (db >= 0)))[:, None]
 
+    def corner(use_a, xi: int, yi: int) -> np.ndarray:
+        return np.where(use_a, a[:, [xi, yi]], b[:, [xi, yi]])
+    x0, y0, x1, y1 = 0, 1, 2, 3
+    left_low, low_left = pick(x0, -1, y0, -1), pick(y0, -1, x0, -1)
+    low_right, right_low = pick(y0, -1, x1, 1), pick(x1, 1, y0, -1)
+    right_high, high_right = pick(x1, 1, y1, 1), pick(y1, 1, x1, 1)
+    high_left, left_high = pick(y1, 1, x0, -1), pick(x0, -1, y1, 1)
+    return np.stack([corner(left_low, x0, y0), corner(low_left, x0, y0),
+                     corner(low_right, x1, y0), corner(right_low, x1, y0),
+                     corner(right_high, x1, y1), corner(high_right, x1, y1),
+                     corner(high_left, x0, y1), corner(left_high, x0, y1)], axis=1)
 
 
 def covered_tiles(rects: np.ndarray, width: int, height: int) -> np.ndarray:

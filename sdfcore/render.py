@@ -68,10 +68,22 @@ def deferred_default() -> bool:
     return os.environ.get("SDFNET_DEFERRED", "1") not in ("0", "false", "no")
 
 
+def lighting_scale_default() -> int:
+    """G-buffer pixels per shadow and occlusion sample along x and y: 2 (a quarter of the
+    pixels, upsampled by shape and distance in the resolve pass); SDFNET_LIGHTING_SCALE=1:
+    every pixel."""
+    value = os.environ.get("SDFNET_LIGHTING_SCALE", "2")
+    if value not in ("1", "2"):
+        raise ValueError(f"SDFNET_LIGHTING_SCALE must be 1 or 2, not {value!r}")
+    return int(value)
+
+
 @dataclass
 class GBuffer:
-    """The deferred path's targets, allocated at the largest size drawn so far."""
+    """The deferred path's targets, allocated at the largest size drawn so far; the shadow and
+    occlusion ones at 1/scale of it (with their own depth buffer when scale > 1)."""
     size: tuple[int, int]
+    scale: int
     normal: object
     data: object
     albedo: object
@@ -79,22 +91,35 @@ class GBuffer:
     shadow: object
     ao0: object
     ao1: object
+    light: object           # (shadow, occlusion, distance, id) at the lighting scale
+    low_depth: object       # the G-buffer's depth at the lighting scale (depth itself at 1)
     geometry: object        # framebuffers: normal + data + albedo + depth
-    shadows: object         # shadow
-    occlusion: object       # ao0 + ao1
+    shadows: object         # shadow (+ low_depth, tested, never written)
+    occlusion: object       # ao0 + ao1 (+ low_depth, likewise)
+    lights: object          # light
+    low_depths: object      # low_depth alone (scale > 1; else None)
     clearable: object       # data + depth: all the resolve needs cleared (normal, albedo: not)
 
     def release(self) -> None:
-        for obj in (self.geometry, self.shadows, self.occlusion, self.clearable, self.normal, self.data,
-                    self.albedo, self.depth, self.shadow, self.ao0, self.ao1):
-            obj.release()
+        owned = [self.geometry, self.shadows, self.occlusion, self.lights, self.low_depths,
+                 self.clearable, self.normal, self.data, self.albedo, self.depth, self.shadow,
+                 self.ao0, self.ao1, self.light]
+        if self.low_depth is not self.depth:
+            owned.append(self.low_depth)
+        for obj in owned:
+            if obj is not None:
+                obj.release()
 
 
 class Renderer:
-    def __init__(self, ctx=None, cull: bool | None = None, deferred: bool | None = None):
+    def __init__(self, ctx=None, cull: bool | None = None, deferred: bool | None = None,
+                 lighting_scale: int | None = None):
         self.ctx = ctx or gl_context()
         self.cull = culling_pays(self.ctx) if cull is None else cull
         self.deferred = deferred_default() if deferred is None else deferred
+        self.lighting_scale = lighting_scale_default() if lighting_scale is None else lighting_scale
+        if self.lighting_scale not in (1, 2):
+            raise ValueError(f"lighting_scale must be 1 or 2, not {self.lighting_scale!r}")
         self._gbuffer: GBuffer | None = None
         self._failed: dict[str, str] = {}       # deferred programs that did not compile
         self.allocations = 0    # G-buffer (re)allocations: like compiles, a frame's one-off cost
@@ -105,6 +130,9 @@ class Renderer:
         self._fbos: dict[tuple[int, int], tuple] = {}
         self._vao_cache: dict[int, object] = {}
         self.compiles = 0
+        # a dict to profile the deferred passes: each pass then ends in ctx.finish() and adds
+        # its process time (seconds, llvmpipe's threads together) under its name (bench/)
+        self.pass_seconds: dict[str, float] | None = None
 
     # --- programs --------------------------------------------------------------------------
     def _compile(self, scene: Scene, source_fn):
@@ -223,7 +251,8 @@ class Renderer:
         if key in self._failed:             # do not retry a broken program every frame
             raise ShaderError(self._failed[key])
         if key not in self._programs:
-            vertex = {"sky": codegen.VERTEX_SOURCE, "resolve": deferred_codegen.TILES_VERTEX,
+            vertex = {"sky": codegen.VERTEX_SOURCE, "depth": codegen.VERTEX_SOURCE,
+                      "light": codegen.VERTEX_SOURCE, "resolve": deferred_codegen.TILES_VERTEX,
                       "shadow": deferred_codegen.POLYGON_VERTEX}.get(pass_name, deferred_codegen.IMPOSTOR_VERTEX)
             try:
                 prog = self.ctx.program(vertex_shader=vertex, fragment_shader=deferred_codegen.deferred_source(
@@ -237,21 +266,27 @@ class Renderer:
         return prog, self.vao_for(prog)
 
     def _targets(self, width: int, height: int) -> GBuffer:
-        g = self._gbuffer
-        if g is not None and g.size[0] >= width and g.size[1] >= height:
+        g, scale = self._gbuffer, self.lighting_scale
+        if g is not None and g.size[0] >= width and g.size[1] >= height and g.scale == scale:
             return g
         if g is not None:
             width, height = max(width, g.size[0]), max(height, g.size[1])
             g.release()
         ctx, size = self.ctx, (width, height)
+        low = (-(-width // scale), -(-height // scale))
         self.allocations += 1
         normal, data, albedo = (ctx.texture(size, 4, dtype="f4") for _ in range(3))
         depth = ctx.depth_renderbuffer(size)
-        shadow, ao1 = ctx.texture(size, 1, dtype="f4"), ctx.texture(size, 1, dtype="f4")
-        ao0 = ctx.texture(size, 4, dtype="f4")
-        self._gbuffer = GBuffer(size, normal, data, albedo, depth, shadow, ao0, ao1,
-                                ctx.framebuffer([normal, data, albedo], depth),
-                                ctx.framebuffer([shadow]), ctx.framebuffer([ao0, ao1]),
+        shadow, ao1 = ctx.texture(low, 1, dtype="f4"), ctx.texture(low, 1, dtype="f4")
+        ao0, light = ctx.texture(low, 4, dtype="f4"), ctx.texture(low, 4, dtype="f4")
+        low_depth = depth if scale == 1 else ctx.depth_renderbuffer(low)
+        shadows = ctx.framebuffer([shadow], low_depth)
+        occlusion = ctx.framebuffer([ao0, ao1], low_depth)
+        shadows.depth_mask = occlusion.depth_mask = False   # their clears keep the depth too
+        self._gbuffer = GBuffer(size, scale, normal, data, albedo, depth, shadow, ao0, ao1, light,
+                                low_depth, ctx.framebuffer([normal, data, albedo], depth),
+                                shadows, occlusion, ctx.framebuffer([light]),
+                                None if scale == 1 else ctx.framebuffer(depth_attachment=low_depth),
                                 ctx.framebuffer([data], depth))
         return self._gbuffer
 
@@ -263,11 +298,14 @@ class Renderer:
         programs = {(p, s.index): self.deferred_program(p, s.index, capacity)
                     for p in deferred_codegen.DEFERRED_PASSES for s in shapes}
         resolve, sky = self.deferred_program("resolve")[0], self.deferred_program("sky")
+        light, depth = self.deferred_program("light"), self.deferred_program("depth")
         g = self._targets(width, height)
+        scale = g.scale
         samplers = {"u_gnormal": g.normal, "u_gdata": g.data, "u_galbedo": g.albedo,
-                    "u_shadow": g.shadow, "u_ao0": g.ao0, "u_ao1": g.ao1}
+                    "u_shadow": g.shadow, "u_ao0": g.ao0, "u_ao1": g.ao1, "u_light": g.light}
         values = self.uniform_values(scene, width, height, spheres)
-        for prog in [p for p, _ in programs.values()] + [resolve, sky[0]]:
+        values["u_scale"] = scale
+        for prog in [p for p, _ in programs.values()] + [resolve, sky[0], light[0], depth[0]]:
             self.set_uniforms(prog, scene, width, height, values)
             if prog.get("Shapes", None) is not None:
                 prog["Shapes"].binding = 0
@@ -275,11 +313,14 @@ class Renderer:
                 if prog.get(name, None) is not None:
                     prog[name].value = unit
         ctx.disable(moderngl.BLEND | moderngl.DEPTH_TEST)   # whatever the caller left on
+        clock = _PassClock(ctx, self.pass_seconds)
         fbo.use()
         fbo.viewport = (0, 0, width, height)
         sky[1].render(vertices=3)                   # the whole band; shapes' tiles follow
+        clock("sky")
 
         rects = deferred_codegen.impostor_rects(scene, width, height, spheres)
+        hulls = rects["shadow_polygon"].astype(np.float32)
         tiles = deferred_codegen.covered_tiles(rects["primary"], width, height)
         x, y, w, h = fbo.scissor
         band = _intersect((x, y, w, h), (0, 0, width, height))
@@ -292,18 +333,29 @@ class Renderer:
             band = _intersect(band, covered)
         if not tiles.any() or band[2] <= 0 or band[3] <= 0:
             return
+        # the resolve of a band reads lighting samples up to `scale` pixels beyond it: the
+        # G-buffer is drawn that much wider, so a picture drawn in bands is the whole picture
+        grow = scale
+        work = _intersect((band[0] - grow, band[1] - grow, band[2] + 2 * grow, band[3] + 2 * grow),
+                          (0, 0, width, height))
+        low_size = (-(-width // scale), -(-height // scale))
+        x0, y0 = work[0] // scale, work[1] // scale
+        low_band = _intersect((x0, y0, -(-(work[0] + work[2]) // scale) - x0,
+                               -(-(work[1] + work[3]) // scale) - y0), (0, 0) + low_size)
         packed = np.zeros((capacity, codegen.FLOATS_PER_SHAPE), np.float32)
         packed[:len(shapes)] = codegen.pack_shapes(scene, spheres)[:len(shapes)]
         ubo = ctx.buffer(packed.tobytes())
         ubo.bind_to_uniform_block(0)
         st = scene.settings
 
-        def draw_pass(pass_name: str, target, clear=None) -> None:
-            target.viewport = (0, 0, width, height)
-            target.scissor = band
+        def use(target, size, scissor, clear=None) -> None:
+            target.viewport = (0, 0) + size
+            target.scissor = scissor
             if clear is not None:
-                target.clear(*clear, viewport=band)
+                target.clear(*clear, viewport=scissor)
             target.use()
+
+        def draw_pass(pass_name: str) -> None:
             if pass_name != "primary":      # the primary pass writes the G-buffer: no sampling
                 for unit, tex in enumerate(samplers.values()):
                     tex.use(unit)
@@ -314,41 +366,60 @@ class Renderer:
                 prog, vao = programs[(pass_name, s.index)]
                 prog["u_index"].value = i
                 if pass_name == "shadow":   # the swept sphere's hull, inside its rectangle
-                    hull = rects["shadow_polygon"][i]
-                    if len(hull) < 3:
-                        continue
-                    corners = np.zeros((8, 2), np.float32)
-                    corners[:len(hull)] = hull
-                    prog["u_polygon"].write(corners.tobytes())
-                    vao.render(moderngl.TRIANGLE_FAN, vertices=len(hull))
+                    prog["u_polygon"].write(hulls[i].tobytes())
+                    vao.render(moderngl.TRIANGLE_FAN, vertices=8)
                     continue
                 prog["u_rect"].value = (x0, y0, x1, y1)
                 vao.render(moderngl.TRIANGLE_STRIP, vertices=4)
 
         vbo = ctx.buffer(deferred_codegen.tile_vertices(tiles, width, height).tobytes())
         vao = ctx.vertex_array(resolve, [(vbo, "2f", "in_pos")])
+        extra = not st.original_look and (st.shadows or st.ambient_occlusion)
         try:
-            g.clearable.scissor = band
-            g.clearable.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=band)
+            g.clearable.scissor = work
+            g.clearable.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=work)
+            clock("setup")
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.depth_func = "<"
-            draw_pass("primary", g.geometry)
-            ctx.disable(moderngl.DEPTH_TEST)
-            extra = not st.original_look
+            use(g.geometry, (width, height), work)
+            draw_pass("primary")
+            clock("primary")
+            if extra and scale > 1:         # the G-buffer's depth at the samples
+                use(g.low_depths, low_size, low_band, (0.0, 0.0, 0.0, 0.0))
+                for unit, tex in enumerate(samplers.values()):
+                    tex.use(unit)
+                depth[1].render(vertices=3)
+                clock("depth")
+            # shadow and occlusion outlines lie on the far plane: where the G-buffer holds sky
+            # (depth 1) the early depth test drops their fragments before the shader runs
+            ctx.depth_func = ">"
             ctx.blend_equation = moderngl.MIN
             ctx.enable(moderngl.BLEND)
             if extra and st.shadows:
-                draw_pass("shadow", g.shadows, (1.0, 1.0, 1.0, 1.0))
+                use(g.shadows, low_size, low_band, (1.0, 1.0, 1.0, 1.0))
+                draw_pass("shadow")
+                clock("shadow")
             if extra and st.ambient_occlusion:
-                draw_pass("ao", g.occlusion, (EMPTY,) * 4)
+                use(g.occlusion, low_size, low_band, (EMPTY,) * 4)
+                draw_pass("ao")
+                clock("ao")
+            ctx.disable(moderngl.BLEND | moderngl.DEPTH_TEST)
+            if extra:
+                use(g.lights, low_size, low_band)
+                for unit, tex in enumerate(samplers.values()):
+                    tex.use(unit)
+                light[1].render(vertices=3)
+                clock("light")
         finally:
             ctx.disable(moderngl.BLEND | moderngl.DEPTH_TEST)
             ctx.blend_equation = moderngl.FUNC_ADD
+            ctx.depth_func = "<"
         fbo.use()
         fbo.viewport = (0, 0, width, height)
         for unit, tex in enumerate(samplers.values()):
             tex.use(unit)
         vao.render()
+        clock("resolve")
         for obj in (vao, vbo, ubo):
             obj.release()
 
@@ -398,6 +469,24 @@ class Renderer:
             for obj in (fbo, out, ids, tex):
                 obj.release()
         return res[:, 0].copy(), res[:, 1:4].copy()
+
+
+class _PassClock:
+    """Adds each pass's process time to `seconds` (when it is a dict; else does nothing)."""
+
+    def __init__(self, ctx, seconds: dict | None):
+        import time
+        self.ctx, self.seconds, self.now = ctx, seconds, time.process_time
+        if seconds is not None:
+            ctx.finish()
+            self.t = self.now()
+
+    def __call__(self, name: str) -> None:
+        if self.seconds is not None:
+            self.ctx.finish()
+            t = self.now()
+            self.seconds[name] = self.seconds.get(name, 0.0) + t - self.t
+            self.t = t
 
 
 def _intersect(a, b) -> tuple[int, int, int, int]:

@@ -15,6 +15,15 @@
 // mapD (the shape u_shapes[u_index], with u_shapes and u_index) before this file; PASS_RESOLVE
 // and PASS_SKY need none. The sky pass fills the band and the resolve pass shades only the
 // screen tiles some shape's rectangle touches: llvmpipe would run the shading for sky pixels too.
+//
+// Shadows and occlusion vary slowly across a surface, so their passes may run at half
+// resolution (u_scale = 2): each of their pixels takes the G-buffer pixel (2x, 2y), the light
+// pass folds the shapes' values into (shadow, occlusion, distance, id) there, and the resolve
+// pass interpolates those between the samples around each pixel that lie on the same shape at
+// about the same distance (a joint bilateral upsampling), so no shadow bleeds across a
+// silhouette. Pixels (2x, 2y) get exactly the full-resolution value. Shadow and occlusion
+// fragments over the sky never run: their outlines are drawn at the far plane against the
+// depth of the G-buffer (the early depth test rejects them before the shader).
 
 uniform vec3 u_cam_pos;
 uniform vec3 u_cam_fwd;
@@ -26,16 +35,29 @@ uniform vec3 u_light_dir;
 uniform float u_hit_eps;
 uniform float u_max_dist;
 uniform vec4 u_bound;           // the scene's bounding sphere (raymarch.glsl's u_bound)
+uniform int u_scale;            // G-buffer pixels per shadow/occlusion pixel along x and y: 1 or 2
 
 const int BISECT_STEPS = 12;
 const int SHADOW_STEPS = 64;
 const float AO_REACH = 0.67;    // the last occlusion tap is 0.62 along the normal
 
-vec3 pixelRay() {
-    vec2 ndc = gl_FragCoord.xy / u_resolution * 2.0 - 1.0;
+// the G-buffer (full-resolution) pixel this fragment stands for
+#if defined(PASS_PRIMARY) || defined(PASS_RESOLVE) || defined(PASS_SKY)
+ivec2 gbufferPixel() { return ivec2(gl_FragCoord.xy); }
+#else
+ivec2 gbufferPixel() { return ivec2(gl_FragCoord.xy) * u_scale; }
+#endif
+
+// the view ray through the centre of full-resolution pixel px
+vec3 rayAt(ivec2 px) {
+    vec2 ndc = (vec2(px) + 0.5) / u_resolution * 2.0 - 1.0;
     float aspect = u_resolution.x / u_resolution.y;
     return normalize(u_cam_fwd + ndc.x * u_tan_half_fov * aspect * u_cam_right
                      + ndc.y * u_tan_half_fov * u_cam_up);
+}
+
+vec3 pixelRay() {
+    return rayAt(gbufferPixel());
 }
 
 // (entry, exit) of the ray on a sphere; exit < entry when it misses
@@ -48,7 +70,7 @@ vec2 sphereSpan(vec3 ro, vec3 rd, vec4 s) {
     return vec2(-b - r, -b + r);
 }
 
-#if !defined(PASS_RESOLVE) && !defined(PASS_SKY)
+#if defined(PASS_PRIMARY) || defined(PASS_SHADOW) || defined(PASS_AO)   // one shape's passes
 uniform int u_max_steps;
 uniform float u_step_scale;
 
@@ -112,7 +134,7 @@ void main() {
 }
 #endif
 
-#if defined(PASS_SHADOW) || defined(PASS_AO) || defined(PASS_RESOLVE)
+#if !defined(PASS_PRIMARY) && !defined(PASS_SKY)
 uniform sampler2D u_gnormal;
 uniform sampler2D u_gdata;
 #endif
@@ -120,11 +142,50 @@ uniform sampler2D u_gdata;
 #if defined(PASS_SHADOW) || defined(PASS_AO)
 // the primary pass's surface point and normal under this pixel; sky pixels are discarded
 void surfaceAt(out vec3 p, out vec3 n) {
-    ivec2 px = ivec2(gl_FragCoord.xy);
+    ivec2 px = gbufferPixel();
     vec4 g = texelFetch(u_gdata, px, 0);
     if (g.z < 0.5) discard;
-    p = u_cam_pos + pixelRay() * g.x;
+    p = u_cam_pos + rayAt(px) * g.x;
     n = texelFetch(u_gnormal, px, 0).xyz;
+}
+#endif
+
+#ifdef PASS_DEPTH
+// the G-buffer's depth at this pass's scale: the shadow and occlusion passes test against it
+void main() {
+    vec4 g = texelFetch(u_gdata, gbufferPixel(), 0);
+    if (g.z < 0.5) discard;
+    gl_FragDepth = g.x / u_max_dist;       // as the primary pass wrote it
+}
+#endif
+
+#if defined(PASS_LIGHT) || defined(PASS_RESOLVE)
+uniform int u_shadows;
+uniform int u_ao;
+#endif
+
+#ifdef PASS_LIGHT
+uniform sampler2D u_shadow;
+uniform sampler2D u_ao0;
+uniform sampler2D u_ao1;
+layout(location = 0) out vec4 f_light;    // (shadow, occlusion, ray distance, shape id)
+
+// the shapes' shadow and occlusion values folded as raymarch.glsl folds them
+void main() {
+    ivec2 px = ivec2(gl_FragCoord.xy);
+    vec4 g = texelFetch(u_gdata, gbufferPixel(), 0);
+    if (g.z < 0.5) { f_light = vec4(1.0, 1.0, 0.0, -1.0); return; }
+    float sha = smoothstep(0.0, 1.0, clamp(texelFetch(u_shadow, px, 0).r, 0.0, 1.0));
+    vec4 a0 = texelFetch(u_ao0, px, 0);
+    float a1 = texelFetch(u_ao1, px, 0).r;
+    float occ = 0.0, sca = 1.0;
+    for (int k = 0; k < 5; k++) {
+        float d = k == 0 ? a0.x : k == 1 ? a0.y : k == 2 ? a0.z : k == 3 ? a0.w : a1;
+        occ += (0.02 + 0.15 * float(k) - d) * sca;
+        sca *= 0.85;
+    }
+    f_light = vec4(u_shadows != 0 ? sha : 1.0, u_ao != 0 ? clamp(1.0 - 1.5 * occ, 0.0, 1.0) : 1.0,
+                   g.x, g.y);
 }
 #endif
 
@@ -188,15 +249,40 @@ void main() {
 
 #ifdef PASS_RESOLVE
 uniform sampler2D u_galbedo;
-uniform sampler2D u_shadow;
-uniform sampler2D u_ao0;
-uniform sampler2D u_ao1;
+uniform sampler2D u_light;
 uniform vec3 u_light_col;
 uniform float u_ambient;
-uniform int u_shadows;
-uniform int u_ao;
 uniform int u_original_look;
 #include "lighting.glsl"
+
+// (shadow, occlusion) at full-resolution pixel px from the light pass's samples at pixels
+// (u_scale x, u_scale y): the mean of those of the (up to) four around px that lie on px's
+// shape, within 2% of its distance and facing within 25 degrees of its normal (not across a
+// silhouette or a crease); px on a sample takes that sample alone. A pixel with no such sample
+// (a feature thinner than the sample spacing) takes the likeliest one: its shape's, nearest
+// in normal and distance.
+vec2 upsampledLight(ivec2 px, vec4 g, vec3 n) {
+    ivec2 base = px / u_scale;
+    ivec2 odd = px - base * u_scale;
+    ivec2 last = textureSize(u_light, 0) - 1;
+    vec2 sum = vec2(0.0), likeliest = vec2(1.0);
+    float weight = 0.0, best = -1e30;
+    for (int k = 0; k < 4; k++) {
+        ivec2 o = ivec2(k & 1, k >> 1);
+        if (o.x > odd.x || o.y > odd.y) continue;
+        ivec2 q = min(base + o, last);
+        vec4 s = texelFetch(u_light, q, 0);
+        float facing = dot(texelFetch(u_gnormal, q * u_scale, 0).xyz, n);
+        float gap = abs(s.z - g.x) / (0.02 * g.x);
+        bool same = s.w == g.y;
+        float w = same && gap <= 1.0 && facing >= 0.9 ? 1.0 : 0.0;
+        sum += w * s.xy;
+        weight += w;
+        float score = (same ? 4.0 : 0.0) + facing - min(gap, 2.0);
+        if (score > best) { best = score; likeliest = s.xy; }
+    }
+    return weight > 0.0 ? sum / weight : likeliest;
+}
 
 // raymarch.glsl's shading (the same lighting.glsl), from the G-buffer
 void main() {
@@ -217,17 +303,8 @@ void main() {
     if (u_original_look != 0) {
         col = albedo * lambert;
     } else {
-        float sha = u_shadows != 0 ? smoothstep(0.0, 1.0, clamp(texelFetch(u_shadow, px, 0).r, 0.0, 1.0)) : 1.0;
-        vec4 a0 = texelFetch(u_ao0, px, 0);
-        float a1 = texelFetch(u_ao1, px, 0).r;
-        float occ = 0.0, sca = 1.0;
-        for (int k = 0; k < 5; k++) {
-            float d = k == 0 ? a0.x : k == 1 ? a0.y : k == 2 ? a0.z : k == 3 ? a0.w : a1;
-            occ += (0.02 + 0.15 * float(k) - d) * sca;
-            sca *= 0.85;
-        }
-        float ao = u_ao != 0 ? clamp(1.0 - 1.5 * occ, 0.0, 1.0) : 1.0;
-        col = litColour(albedo, n, rd, tl, lambert, sha, ao);
+        vec2 light = u_shadows != 0 || u_ao != 0 ? upsampledLight(px, g, n) : vec2(1.0);
+        col = litColour(albedo, n, rd, tl, lambert, light.x, light.y);
     }
     f_colour = vec4(clamp(col, 0.0, 1.0), 1.0);
     f_data = g;

@@ -45,9 +45,9 @@ def overlapping() -> Scene:
     return Scene(shapes, camera=Camera(position=(4, 3, -6)))
 
 
-def compare(gl_ctx, scene, size=(240, 160)):
+def compare(gl_ctx, scene, size=(240, 160), lighting_scale=1):
     single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, *size)
-    deferred = Renderer(gl_ctx, deferred=True).render(scene, *size)
+    deferred = Renderer(gl_ctx, deferred=True, lighting_scale=lighting_scale).render(scene, *size)
     both = single.mask & deferred.mask
     diff = np.abs(single.colour.astype(int) - deferred.colour.astype(int)).max(-1)
     return single, deferred, both, diff
@@ -56,6 +56,7 @@ def compare(gl_ctx, scene, size=(240, 160)):
 @pytest.mark.parametrize("make, shading", [(lattice, "full"), (lattice, "plain"),
                                            (overlapping, "full"), (overlapping, "original")])
 def test_deferred_draws_the_single_pass_picture(gl_ctx, make, shading):
+    """With shadows and occlusion at full resolution (lighting_scale=1)."""
     scene = make()
     scene.settings.shadows = scene.settings.ambient_occlusion = shading == "full"
     scene.settings.original_look = shading == "original"
@@ -68,6 +69,31 @@ def test_deferred_draws_the_single_pass_picture(gl_ctx, make, shading):
     assert np.abs(single.depth - deferred.depth)[both].max() < 3e-3
     assert (diff > 8).sum() < 0.01 * single.mask.sum()
     assert (diff[~single.mask & ~deferred.mask] == 0).all()        # the sky is the sky
+
+
+@pytest.mark.parametrize("make, over8, over24", [(lattice, 0.07, 0.03), (overlapping, 0.025, 0.012)])
+def test_half_resolution_lighting_keeps_the_picture(gl_ctx, make, over8, over24):
+    """Shadows and occlusion sampled at every other pixel along x and y (the default) and
+    upsampled along each surface: the geometry is the full-resolution deferred picture's
+    exactly, and so are the colours at the sample pixels (even x and y counted from the bottom
+    row, as GL counts); between them shadow edges and small features' creases are
+    interpolated. Against the single pass at 480x270 (measured, December 2026): the 64-shape
+    lattice, whose shapes are 10-20 pixels across, 5.4% of hit pixels more than 8 levels apart
+    (2.3% more than 24; 1280x720: 1.8% and 0.7%); the overlapping shapes 1.7% (0.8%)."""
+    scene = make()
+    w, h = 480, 270
+    full = Renderer(gl_ctx, deferred=True, lighting_scale=1).render(scene, w, h)
+    half = Renderer(gl_ctx, deferred=True, lighting_scale=2).render(scene, w, h)
+    assert np.array_equal(full.mask, half.mask) and np.array_equal(full.shape_id, half.shape_id)
+    assert np.array_equal(full.depth, half.depth)
+    sample = ((np.arange(h)[::-1] % 2 == 0)[:, None] & (np.arange(w) % 2 == 0)[None, :])
+    assert np.array_equal(full.colour[sample], half.colour[sample])
+    assert not np.array_equal(full.colour, half.colour)      # the others are interpolated
+    single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, w, h)
+    diff = np.abs(single.colour.astype(int) - half.colour.astype(int)).max(-1)
+    hits = single.mask.sum()
+    assert (diff > 8).sum() < over8 * hits and (diff > 24).sum() < over24 * hits
+    assert (diff[~single.mask & ~half.mask] == 0).all()
 
 
 def test_deferred_pixels_repeat_and_ids_count_visible_shapes(gl_ctx):
