@@ -73,9 +73,20 @@ def deferred_source(pass_name: str, index: int | None = None, capacity: int = 64
     return (head + f"#define PASS_{pass_name.upper()}\n" + select({p.fn}) + "\n"
             "struct ShapeData { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; };\n"
             f"layout(std140) uniform Shapes {{ ShapeData u_shapes[{capacity}]; }};\n"
+            "struct BoxData { vec4 lo; vec4 hi; };\n"
+            f"layout(std140) uniform Boxes {{ BoxData u_boxes[{capacity}]; }};\n"
             "uniform int u_index;\n"
             f"float mapD(vec3 p) {{\n    vec3 q = (u_shapes[u_index].inv * vec4(p, 1.0)).xyz;\n"
             f"    return {p.fn}({args});\n}}\n\n" + shader_text("deferred.glsl"))
+
+
+def pack_boxes(boxes, capacity: int) -> np.ndarray:
+    """The Boxes uniform block (float32 (capacity, 8): lo.xyz, 0, hi.xyz, 0) of local_boxes."""
+    lo, hi = boxes[0], boxes[1]
+    out = np.zeros((capacity, 8), np.float32)
+    out[:len(lo), 0:3] = lo
+    out[:len(hi), 4:7] = hi
+    return out
 
 
 def _sphere_rects(camera, centres: np.ndarray, radii: np.ndarray, width: int, height: int,

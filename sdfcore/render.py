@@ -309,6 +309,8 @@ class Renderer:
             self.set_uniforms(prog, scene, width, height, values)
             if prog.get("Shapes", None) is not None:
                 prog["Shapes"].binding = 0
+            if prog.get("Boxes", None) is not None:
+                prog["Boxes"].binding = 1
             for unit, name in enumerate(samplers):
                 if prog.get(name, None) is not None:
                     prog[name].value = unit
@@ -319,7 +321,8 @@ class Renderer:
         sky[1].render(vertices=3)                   # the whole band; shapes' tiles follow
         clock("sky")
 
-        rects = deferred_codegen.impostor_rects(scene, width, height, spheres)
+        boxes = deferred_codegen.local_boxes(scene)
+        rects = deferred_codegen.impostor_rects(scene, width, height, spheres, boxes)
         hulls = rects["shadow_polygon"].astype(np.float32)
         tiles = deferred_codegen.covered_tiles(rects["primary"], width, height)
         x, y, w, h = fbo.scissor
@@ -346,6 +349,8 @@ class Renderer:
         packed[:len(shapes)] = codegen.pack_shapes(scene, spheres)[:len(shapes)]
         ubo = ctx.buffer(packed.tobytes())
         ubo.bind_to_uniform_block(0)
+        box_ubo = ctx.buffer(deferred_codegen.pack_boxes(boxes, capacity).tobytes())
+        box_ubo.bind_to_uniform_block(1)
         st = scene.settings
 
         def use(target, size, scissor, clear=None) -> None:
@@ -420,7 +425,7 @@ class Renderer:
             tex.use(unit)
         vao.render()
         clock("resolve")
-        for obj in (vao, vbo, ubo):
+        for obj in (vao, vbo, ubo, box_ubo):
             obj.release()
 
     def render(self, scene: Scene, width: int = 512, height: int = 512) -> RenderResult:

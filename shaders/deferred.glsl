@@ -80,6 +80,19 @@ vec4 shapeSphere() {
     b.w += 0.05 + 2.0 * u_hit_eps * max(1.0, length(b.xyz - u_cam_pos) + b.w);
     return b;
 }
+
+// (entry, exit) of a ray on the shape's local box (its primitive's bounds) grown by pad;
+// exit < entry when it misses. The shape's inverse transform is rigid: distances keep.
+vec2 boxSpan(vec3 ro, vec3 rd, float pad) {
+    mat4 inv = u_shapes[u_index].inv;
+    vec3 o = (inv * vec4(ro, 1.0)).xyz;
+    vec3 d = mat3(inv) * rd;
+    vec3 invd = 1.0 / mix(d, vec3(1e-20), lessThan(abs(d), vec3(1e-20)));
+    vec3 a = (u_boxes[u_index].lo.xyz - pad - o) * invd;
+    vec3 b = (u_boxes[u_index].hi.xyz + pad - o) * invd;
+    vec3 near = min(a, b), far = max(a, b);
+    return vec2(max(max(near.x, near.y), near.z), min(min(far.x, far.y), far.z));
+}
 #endif
 
 #ifdef PASS_PRIMARY
@@ -90,9 +103,13 @@ layout(location = 2) out vec4 f_albedo;
 void main() {
     vec3 rd = pixelRay();
     vec3 ro = u_cam_pos;
-    vec2 span = sphereSpan(ro, rd, shapeSphere());
-    float t = max(span.x, 0.0);
-    float t_far = min(span.y, u_max_dist);
+    vec4 sphere = shapeSphere();
+    vec2 span = sphereSpan(ro, rd, sphere);
+    // the ray's part inside both the sphere and the box, grown alike: the march starts at
+    // the box where it is the tighter bound (most primitives' boxes are)
+    vec2 box = boxSpan(ro, rd, sphere.w - u_shapes[u_index].bound.w);
+    float t = max(max(span.x, box.x), 0.0);
+    float t_far = min(min(span.y, box.y), u_max_dist);
     if (t_far < t) discard;
     bool hit = false, bisect = false;
     float prev = t;
