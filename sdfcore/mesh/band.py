@@ -265,7 +265,7 @@ def _surface(corner, block, n_blocks, voxel_need, table, n1, n2, values):
     for i in range(len(block)):
         order[first[block[i]]] = i
         first[block[i]] += 1
-    compact = np.empty(len(values), np.int64)
+    compact = np.empty(len(values), np.int32)     # fewer than 2^31 samples
     kept = np.empty(len(values), np.float32)
     k = 0
     for r in range(len(values)):

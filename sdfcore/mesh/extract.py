@@ -13,6 +13,8 @@ dropped.
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numba import njit
 
@@ -43,16 +45,15 @@ def _rows(case, corners, values, ambiguous, face_corners):
 
 
 @njit(cache=True)
-def _triangulate(voxels, corners, values, case, row, count, edges, centre, cut, corner_xyz,
-                 edge_lo, edge_hi, edge_axis, lo, h):
+def _triangulate(voxels, corners, values, case, row, count, edges, has_centre, centre, cut_list,
+                 n_cut, corner_xyz, edge_lo, edge_hi, edge_axis, lo, h):
     """(vertices in world units, faces, the sample each vertex sits exactly on or -1)."""
     n_faces = 0
     n_refs = 0
     for i in range(len(case)):
         n_faces += count[row[i]]
-        for e in range(12):
-            n_refs += cut[case[i], e]
-    vertex_of = np.full(3 * len(values), -1, np.int64)      # (sample, axis) -> vertex
+        n_refs += n_cut[case[i]]
+    vertex_of = np.full(3 * len(values), -1, np.int32)      # (sample, axis) -> vertex
     coords = np.empty((n_refs + len(case), 3))                # upper bound, untouched beyond use
     on_sample = np.empty(n_refs + len(case), np.int64)
     faces = np.empty((n_faces, 3), np.int64)
@@ -61,17 +62,15 @@ def _triangulate(voxels, corners, values, case, row, count, edges, centre, cut, 
     nf = 0
     for i in range(len(case)):
         c = case[i]
-        for e in range(12):
-            if not cut[c, e]:
-                continue
+        for j in range(n_cut[c]):
+            e = cut_list[c, j]
             a = corners[i, edge_lo[e]]
             axis = edge_axis[e]
-            key = 3 * a + axis
-            v = vertex_of[key]
+            v = vertex_of[3 * a + axis]
             if v < 0:
                 v = nv
                 nv += 1
-                vertex_of[key] = v
+                vertex_of[3 * a + axis] = v
                 v0 = np.float64(values[a])
                 b = corners[i, edge_hi[e]]
                 t = v0 / (v0 - np.float64(values[b]))
@@ -83,10 +82,10 @@ def _triangulate(voxels, corners, values, case, row, count, edges, centre, cut, 
                 on_sample[v] = a if t == 0.0 else (b if t == 1.0 else -1)
             ids[e] = v
         r = row[i]
-        m = 0
-        for e in range(12):
-            m += centre[r, e]
-        if m:              # a loop triangulated around an extra vertex at its edges' mean
+        if has_centre[r]:  # a loop triangulated around an extra vertex at its edges' mean
+            m = 0
+            for e in range(12):
+                m += centre[r, e]
             for k in range(3):
                 s = 0.0
                 for e in range(12):
@@ -103,6 +102,17 @@ def _triangulate(voxels, corners, values, case, row, count, edges, centre, cut, 
     return coords[:nv].copy(), faces, on_sample[:nv].copy()
 
 
+@lru_cache(maxsize=1)
+def _cut_lists():
+    """Per case: its cut edges in ascending order (256, 12) and how many (256,)."""
+    cut = mc.table().cut
+    lists = np.zeros((256, 12), np.int64)
+    for c in range(256):
+        e = np.flatnonzero(cut[c])
+        lists[c, :len(e)] = e
+    return lists, cut.sum(1).astype(np.int64), np.ascontiguousarray(mc.table().centre.any(1))
+
+
 def marching_cubes_band(band: Band, progress=None, cancel=None):
     """(vertices in world units (V, 3), faces (F, 3) int64), welded, wound outwards."""
     grid = band.grid
@@ -116,9 +126,10 @@ def marching_cubes_band(band: Band, progress=None, cancel=None):
     check(cancel)
     if progress:
         progress(0.3, f"marching cubes: {len(case)} voxels")
+    cut_list, n_cut, has_centre = _cut_lists()
     coords, faces, on_sample = _triangulate(
         np.ascontiguousarray(band.voxels, np.int32), corners, values, case, row, tb.count,
-        tb.edges, tb.centre, tb.cut, mc.CORNERS, mc.EDGE_LO, mc.EDGE_HI, mc.EDGE_AXIS,
+        tb.edges, has_centre, tb.centre, cut_list, n_cut, mc.CORNERS, mc.EDGE_LO, mc.EDGE_HI, mc.EDGE_AXIS,
         np.asarray(grid.lo, np.float64), float(grid.voxel))
     merged = np.flatnonzero(on_sample >= 0)
     if len(merged):

@@ -32,6 +32,7 @@ import os
 from contextlib import contextmanager
 
 import numpy as np
+from numba import njit
 
 from ..scene import BLEND_SCALE, EMPTY, Op, Scene, SceneError
 
@@ -176,12 +177,10 @@ class SceneField:
         Exact for hard folds (see the module doc: a culled shape never wins at a point whose
         distance is below the reach, so neither its distance nor its colour matters there).
         """
-        nb = np.asarray(blocks, np.int64)
-        cell = np.clip(np.floor((points - origin) / block).astype(np.int64), 0, nb - 1)
-        fold = plan.group_of_box[(cell[:, 0] * nb[1] + cell[:, 1]) * nb[2] + cell[:, 2]]
-        order = np.argsort(fold.astype(np.int16), kind="stable")     # radix sort
-        starts = np.searchsorted(fold[order], np.arange(len(plan.folds) + 1))
-        pts = self.torch.as_tensor(np.ascontiguousarray(points[order], np.float32))
+        order, starts, sorted_points = _group_by_block_fold(
+            np.ascontiguousarray(points, np.float64), np.asarray(origin, np.float64),
+            float(block), np.asarray(blocks, np.int64), plan.group_of_box, len(plan.folds))
+        pts = self.torch.as_tensor(sorted_points)
         n = len(pts)
         colour, normal = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
         tasks = []
@@ -190,9 +189,7 @@ class SceneField:
             tasks += [(st, a, min(a + CHUNK, starts[g + 1]))
                       for a in range(starts[g], starts[g + 1], CHUNK)]
         self._attributes(pts, None, colour, normal, tasks, unit=True)
-        out_c, out_n = np.empty_like(colour), np.empty_like(normal)
-        out_c[order], out_n[order] = colour, normal
-        return out_c, out_n
+        return _ungroup(colour, order), _ungroup(normal, order)
 
     def _attributes(self, pts, d_out, c_out, g_out, tasks, unit: bool = False) -> None:
         """For each task (st, a, b): distance, colour (clipped to [0, 1]) and gradient (or unit
@@ -307,6 +304,42 @@ class SceneField:
         folds = [self.reduced_fold(k) for k in keys]
         folds = [self.full_fold if f is None else f for f in folds]
         return Plan(group_of_box.reshape(-1), folds)
+
+
+@njit(cache=True)
+def _group_by_block_fold(points, origin, block, nb, fold_of_block, n_folds):
+    """Points sorted by the fold of the block each lies in (counting sort, stable): (order,
+    the first row of each fold (n_folds + 1,), the sorted points as float32)."""
+    fold = np.empty(len(points), np.int64)
+    start = np.zeros(n_folds + 1, np.int64)
+    for i in range(len(points)):
+        linear = 0
+        for a in range(3):
+            c = int(np.floor((points[i, a] - origin[a]) / block))
+            linear = linear * nb[a] + min(max(c, 0), nb[a] - 1)
+        fold[i] = fold_of_block[linear]
+        start[fold[i] + 1] += 1
+    for g in range(n_folds):
+        start[g + 1] += start[g]
+    nxt = start[:-1].copy()
+    order = np.empty(len(points), np.int64)
+    out = np.empty((len(points), 3), np.float32)
+    for i in range(len(points)):
+        k = nxt[fold[i]]
+        nxt[fold[i]] += 1
+        order[k] = i
+        for a in range(3):
+            out[k, a] = points[i, a]
+    return order, start, out
+
+
+@njit(cache=True)
+def _ungroup(values, order):
+    out = np.empty_like(values)
+    for k in range(len(order)):
+        for a in range(values.shape[1]):
+            out[order[k], a] = values[k, a]
+    return out
 
 
 class Plan:
