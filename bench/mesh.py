@@ -2,19 +2,20 @@
 
     .venv/bin/python bench/mesh.py [--quick] [--chart docs/mesh_bench.png]
 
-For each scene and resolution: our mesher ("band": sparse narrow band + vectorised marching
-cubes + colours and normals), the previous version of it ("blocks", commit OLD_COMMIT: a denser
-band painted into 17^3 blocks and scikit-image marching cubes per block, run from a copy of that
-commit in a subprocess, same machine, same run), and the dense baseline (every grid sample
-through the same torch evaluator, one scikit-image marching_cubes on the whole volume; no colours
-or normals). Meshes are scored against the same true-surface samples: Hausdorff and Chamfer-L1
+For each scene and resolution: our mesher ("band": sparse narrow band + compiled marching
+cubes + colours and normals), the previous version of it ("numpy", commit OLD_COMMIT: the same
+band and marching cubes as numpy array passes; its sdfcore/mesh run over this tree's evaluator,
+in a subprocess, same machine, same run), and the dense baseline (every grid sample through the
+same torch evaluator, one scikit-image marching_cubes on the whole volume; no colours or
+normals). Meshes are scored against the same true-surface samples: Hausdorff and Chamfer-L1
 against the analytic SDF. Peak memory is the process's peak resident size above its size before
-the case, sampled every 5 ms (torch's buffers included). "mesh cpu" is the process time of the
-band and marching cubes (what fogleman/sdf's figure covers: it makes neither colours nor
-normals), "cpu" adds colours and normals; CPU time (process_time) is shown beside wall time
-because this 2-core machine is shared, and wall time there mostly measures the other jobs.
-The anchor: fogleman/sdf takes 2.8-5.3 s for 2^24 samples (~256^3) of its README scene on a
-2-core CPU, as an unwelded soup.
+the case, sampled every 5 ms (torch's buffers included). "mesh s" / "mesh cpu" are the wall and
+process time of the band and marching cubes (what fogleman/sdf's figure covers: it makes neither
+colours nor normals), "time s" / "cpu s" the whole mesh with colours and normals; CPU time
+(process_time, all threads) is shown beside wall time because this 2-core machine is shared.
+"vs fogleman": fogleman/sdf's README scene at 2^24 samples (~256^3) takes 2.8-5.3 s on a 2-core
+CPU as an unwelded soup (a figure from shared/reference/anchors.md, not a run here), divided by
+the mesh wall time of the README scene at 256 here.
 """
 from __future__ import annotations
 
@@ -33,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from sdfcore.scene import Op, Scene, Shape  # noqa: E402
 
 FOGLEMAN_256 = (2.8, 5.3)
-OLD_COMMIT = "d8044e36b24eab5f01ad34ce08fbf734e5b01f3e"     # the per-block scikit-image mesher
+OLD_COMMIT = "3c2c0235678170b114f7e5824dd4604495890918"     # session 2's numpy band + marching cubes
 
 
 def scenes() -> dict[str, Scene]:
@@ -95,6 +96,7 @@ def ours(scene, resolution, **options):
         seconds = time.perf_counter() - t
     report["cpu_total"] = time.process_time() - c
     report["cpu_mesh"] = report["cpu_s"]["band"] + report["cpu_s"]["extract"]
+    report["wall_mesh"] = report["time_s"]["band"] + report["time_s"]["extract"]
     from sdfcore.mesh.quality import topology
     report.update(topology(np.asarray(mesh.vertices), np.asarray(mesh.faces)))   # untimed
     return np.asarray(mesh.vertices), np.asarray(mesh.faces), seconds, mem.mb, report
@@ -142,26 +144,32 @@ for scene, res in cases:
     cpu = time.process_time() - c
     np.savez(os.path.join(sys.argv[3], f"{{scene.name}}_{{res}}.npz"), v=mesh.vertices, f=mesh.faces)
     print(json.dumps(dict(scene=scene.name, res=res, wall=wall, cpu=cpu, mb=mem.mb,
+                          wall_mesh=rep["time_s"]["band"] + rep["time_s"]["extract"],
+                          cpu_mesh=rep["cpu_s"]["band"] + rep["cpu_s"]["extract"],
                           samples=rep["samples_evaluated"], tris=len(mesh.faces))), flush=True)
 """
 
 
 def old_path(cases):
-    """{(scene, res): (result, vertices, faces)} from the previous mesher (OLD_COMMIT), run in a
-    subprocess from a copy of that commit's sdfcore; {} where git cannot give it."""
+    """{(scene, res): (result, vertices, faces)} from the previous mesher (OLD_COMMIT's
+    sdfcore/mesh over HEAD's sdfcore), run in a subprocess; {} where git cannot give it."""
     import inspect
     import json
     import pickle
+    import shutil
     import subprocess
     import tempfile
     repo = Path(__file__).resolve().parents[1]
     with tempfile.TemporaryDirectory() as tmp:
-        archive = subprocess.run(["git", "-C", str(repo), "archive", OLD_COMMIT, "sdfcore"],
-                                 capture_output=True)
-        if archive.returncode:
-            print(f"(old mesher unavailable: {archive.stderr.decode().strip()})")
-            return {}
-        subprocess.run(["tar", "-x", "-C", tmp], input=archive.stdout, check=True)
+        for commit, part in (("HEAD", "sdfcore"), (OLD_COMMIT, "sdfcore/mesh")):
+            archive = subprocess.run(["git", "-C", str(repo), "archive", commit, part],
+                                     capture_output=True)
+            if archive.returncode:
+                print(f"(old mesher unavailable: {archive.stderr.decode().strip()})")
+                return {}
+            if part == "sdfcore/mesh":
+                shutil.rmtree(Path(tmp) / part)
+            subprocess.run(["tar", "-x", "-C", tmp], input=archive.stdout, check=True)
         with open(Path(tmp) / "cases.pkl", "wb") as fh:
             pickle.dump(cases, fh)
         script = _OLD_SCRIPT.format(peak=inspect.getsource(PeakRSS))
@@ -227,59 +235,109 @@ def main(argv=None) -> int:
     print(f"(previous mesher, {len(old)} cases in a subprocess: {time.perf_counter() - t:.0f} s)")
     rows = []
     header = (f"{'scene':8s} {'res':>4s} {'method':7s} {'time s':>7s} {'cpu s':>6s} "
-              f"{'mesh cpu':>8s} {'peak MB':>8s} {'samples':>10s} {'tris':>8s} {'weld':>5s} "
-              f"{'H vox':>6s} {'Hausdorff':>9s} {'Chamfer':>9s} {'vs dense':>8s} {'vs old':>7s}")
+              f"{'mesh s':>7s} {'mesh cpu':>8s} {'peak MB':>8s} {'samples':>10s} {'tris':>8s} "
+              f"{'weld':>5s} {'H vox':>6s} {'Hausdorff':>9s} {'Chamfer':>9s} {'vs dense':>8s} "
+              f"{'vs prev':>7s} {'vs fogleman':>11s}")
     print(header)
     print("-" * len(header))
+    lo, hi = FOGLEMAN_256
     for name, resolutions in plan.items():
         scene = all_scenes[name]
         for res in resolutions:
             v, f, t_ours, mb_ours, rep = ours(scene, res)
             entries = [dict(method="band", time=t_ours, cpu=rep["cpu_total"],
-                            mesh_cpu=rep["cpu_mesh"], mb=mb_ours,
+                            mesh_time=rep["wall_mesh"], mesh_cpu=rep["cpu_mesh"], mb=mb_ours,
                             samples=rep["samples_evaluated"], tris=len(f),
                             welded=rep["watertight"], mesh=(v, f))]
             if (name, res) in old:
                 r, ov, of = old[name, res]
-                entries.append(dict(method="blocks", time=r["wall"], cpu=r["cpu"], mesh_cpu=None,
-                                    mb=r["mb"], samples=r["samples"], tris=r["tris"],
-                                    welded=True, mesh=(ov, of)))
+                entries.append(dict(method="numpy", time=r["wall"], cpu=r["cpu"],
+                                    mesh_time=r["wall_mesh"], mesh_cpu=r["cpu_mesh"], mb=r["mb"],
+                                    samples=r["samples"], tris=r["tris"], welded=True,
+                                    mesh=(ov, of)))
             if res <= dense_max[name]:
                 dv, df, (t_dense, c_dense), mb_dense, grid = dense(scene, res)
-                entries.append(dict(method="dense", time=t_dense, cpu=c_dense, mesh_cpu=c_dense,
-                                    mb=mb_dense, samples=grid.dense_samples(), tris=len(df),
-                                    welded=None, mesh=(dv, df)))
+                entries.append(dict(method="dense", time=t_dense, cpu=c_dense, mesh_time=t_dense,
+                                    mesh_cpu=c_dense, mb=mb_dense, samples=grid.dense_samples(),
+                                    tris=len(df), welded=None, mesh=(dv, df)))
             scores, grid = score(scene, res, [e["mesh"] for e in entries])
             base = {e["method"]: e for e in entries}
             for e, sc in zip(entries, scores):
-                vs_dense = vs_old = ""
+                vs_dense = vs_old = vs_fogleman = ""
                 if e["method"] == "band" and "dense" in base:
                     vs_dense = f"{base['dense']['cpu'] / e['cpu']:7.1f}x"
-                if e["method"] == "band" and "blocks" in base:
-                    vs_old = f"{base['blocks']['cpu'] / e['cpu']:6.1f}x"
-                mesh_cpu = f"{e['mesh_cpu']:8.2f}" if e["mesh_cpu"] is not None else f"{'':8s}"
+                if e["method"] == "band" and "numpy" in base:
+                    vs_old = f"{base['numpy']['cpu'] / e['cpu']:6.1f}x"
+                if name == "readme" and res == 256:
+                    vs_fogleman = f"{lo / e['mesh_time']:.1f}-{hi / e['mesh_time']:.1f}x"
                 welded = "yes" if e["welded"] else ("-" if e["welded"] is None else "NO")
                 print(f"{name:8s} {res:4d} {e['method']:7s} {e['time']:7.3f} {e['cpu']:6.2f} "
-                      f"{mesh_cpu} {e['mb']:8.0f} {e['samples']:10d} {e['tris']:8d} {welded:>5s} "
+                      f"{e['mesh_time']:7.3f} {e['mesh_cpu']:8.2f} {e['mb']:8.0f} "
+                      f"{e['samples']:10d} {e['tris']:8d} {welded:>5s} "
                       f"{sc['hausdorff_voxels']:6.2f} {sc['hausdorff']:9.2e} "
-                      f"{sc['chamfer_l1']:9.2e} {vs_dense:>8s} {vs_old:>7s}", flush=True)
+                      f"{sc['chamfer_l1']:9.2e} {vs_dense:>8s} {vs_old:>7s} {vs_fogleman:>11s}",
+                      flush=True)
                 rows.append(dict(scene=name, res=res, method=e["method"], time=e["time"],
-                                 cpu=e["cpu"], mesh_cpu=e["mesh_cpu"], mb=e["mb"],
-                                 tris=e["tris"], hausdorff=sc["hausdorff"],
+                                 cpu=e["cpu"], mesh_time=e["mesh_time"], mesh_cpu=e["mesh_cpu"],
+                                 mb=e["mb"], tris=e["tris"], hausdorff=sc["hausdorff"],
                                  chamfer=sc["chamfer_l1"], hvox=sc["hausdorff_voxels"]))
-    print()
+    print(f"\nload average at the end of the table: {os.getloadavg()[0]:.1f}")
     for r in rows:
         if r["scene"] == "readme" and r["res"] == 256 and r["method"] == "band":
-            lo, hi = FOGLEMAN_256
             print(f"fogleman/sdf README scene at ~256^3 (2^24 samples): {lo}-{hi} s on a 2-core "
-                  f"CPU, unwelded, no colours or normals. Ours, welded: mesh {r['mesh_cpu']:.3f} s "
-                  f"CPU = {lo / r['mesh_cpu']:.1f}-{hi / r['mesh_cpu']:.1f}x; with colours and "
-                  f"normals {r['cpu']:.3f} s CPU ({r['time']:.3f} s wall) = "
-                  f"{lo / r['cpu']:.1f}-{hi / r['cpu']:.1f}x; Hausdorff {r['hvox']:.2f} voxels")
+                  f"CPU, unwelded, no colours or normals (anchors.md, not run here). Ours, welded: "
+                  f"mesh {r['mesh_time']:.3f} s wall ({r['mesh_cpu']:.3f} s CPU) = "
+                  f"{lo / r['mesh_time']:.1f}-{hi / r['mesh_time']:.1f}x; with colours and normals "
+                  f"{r['time']:.3f} s wall ({r['cpu']:.3f} s CPU) = "
+                  f"{lo / r['time']:.1f}-{hi / r['time']:.1f}x; Hausdorff {r['hvox']:.2f} voxels")
+    jit_cost()
     report_cost(all_scenes["readme"], 256)
     variants(all_scenes)
     chart(rows, args.chart)
     return 0
+
+
+_JIT_SCRIPT = r"""
+import sys, time
+t0 = time.perf_counter()
+sys.path.insert(0, sys.argv[1])
+import numba, skimage.measure, torch, trimesh  # build() imports these first: not numba's cost
+t1 = time.perf_counter()
+from sdfcore.mesh.api import build
+from sdfcore.scene import Scene, Shape
+scene = Scene([Shape.of(2, slots={"a": 1.0})], name="sphere")
+t2 = time.perf_counter()
+build(scene, resolution=32, measure=False)
+t3 = time.perf_counter()
+build(scene, resolution=32, measure=False)
+t4 = time.perf_counter()
+print(f"{t1 - t0:.3f} {t3 - t2:.3f} {t4 - t3:.3f}")
+"""
+
+
+def jit_cost():
+    """numba's one-off cost: a fresh process with an empty cache compiles every kernel on first
+    use; a second process loads them from the cache (NUMBA_CACHE_DIR in a temp folder, so the
+    checkout's own cache is neither used nor touched)."""
+    import subprocess
+    import tempfile
+    repo = str(Path(__file__).resolve().parents[1])
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        out = []
+        for _ in range(2):
+            run = subprocess.run([sys.executable, "-c", _JIT_SCRIPT, repo], env=env,
+                                 capture_output=True, text=True)
+            if run.returncode:
+                print(f"(jit cost not measured: {run.stderr.strip()[-300:]})")
+                return
+            out.append([float(x) for x in run.stdout.split()])
+    (imp, cold, warm), (imp2, cached, warm2) = out
+    print(f"\nnumba {__import__('numba').__version__}: first mesh in a fresh process (sphere at "
+          f"32, after importing numba, torch, scikit-image and trimesh: {imp:.2f} s) "
+          f"{cold:.2f} s with an empty cache (compiling every kernel), {cached:.2f} s with the "
+          f"cache (loading them); a second mesh in the same process {min(warm, warm2):.3f} s "
+          f"(the first includes deriving the marching-cubes table, ~0.1 s, and torch's first calls)")
 
 
 def report_cost(scene, resolution):
@@ -296,21 +354,22 @@ def report_cost(scene, resolution):
 
 def variants(all_scenes):
     """Block size, thread count, culling and sharp mode on one case each."""
-    print("\nvariants (bottle and readme at 256):")
-    print(f"{'case':34s} {'time s':>7s} {'cpu s':>6s} {'tris':>8s} {'shapes/sample':>13s} "
-          f"{'samples':>9s}")
+    print("\nvariants (at 256):")
+    print(f"{'case':38s} {'time s':>7s} {'cpu s':>6s} {'mesh s':>7s} {'tris':>8s} "
+          f"{'shapes/sample':>13s} {'samples':>9s}")
     for label, scene, opts in [
             ("bottle block 8", "bottle", dict(block=8)),
             ("bottle block 16 (default)", "bottle", dict(block=16)),
             ("bottle block 32", "bottle", dict(block=32)),
-            ("bottle 2 torch threads", "bottle", dict(threads=2)),
+            ("readme 1 evaluation worker", "readme", dict(workers=1)),
+            ("readme 2 evaluation workers (default)", "readme", dict()),
             ("readme no voxel pruning", "readme", dict(prune=False)),
             ("readme no culling", "readme", dict(cull=False)),
             ("readme culling (default)", "readme", dict()),
             ("blend32 no culling", "blend32", dict(cull=False)),
             ("blend32 culling (default)", "blend32", dict())]:
         v, f, t, mb, rep = ours(all_scenes[scene], 256, **opts)
-        print(f"{label:34s} {t:7.3f} {rep['cpu_total']:6.2f} {len(f):8d} "
+        print(f"{label:38s} {t:7.3f} {rep['cpu_total']:6.2f} {rep['wall_mesh']:7.3f} {len(f):8d} "
               f"{rep['shapes_per_sample']:13.2f} {rep['samples_evaluated']:9d}", flush=True)
     print("\nsharp features, readme scene (edge-heavy), marching cubes vs dual contouring:")
     for res in (64, 128):
@@ -333,12 +392,12 @@ def chart(rows, path):
     for ax, key, label in ((axes[0], "chamfer", "Chamfer-L1 (world units)"),
                            (axes[1], "hausdorff", "Hausdorff (world units)")):
         for scene, colour in colours.items():
-            for method, style in (("band", "-o"), ("blocks", ":^"), ("dense", "--s")):
+            for method, style in (("band", "-o"), ("numpy", ":^"), ("dense", "--s")):
                 pts = sorted((r["cpu"], r[key]) for r in rows
                              if r["scene"] == scene and r["method"] == method)
                 if pts:
                     ax.plot(*zip(*pts), style, color=colour, ms=4,
-                            label=f"{scene} " + {"band": "sparse band", "blocks": "previous (blocks)",
+                            label=f"{scene} " + {"band": "compiled band", "numpy": "previous (numpy)",
                                                  "dense": "dense grid"}[method])
         ax.axvspan(*FOGLEMAN_256, color="0.85", label="fogleman/sdf 256³ (readme)")
         ax.set_xscale("log")
@@ -347,8 +406,8 @@ def chart(rows, path):
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=7, ncol=2)
-    fig.suptitle("Mesh error against CPU time: sparse band vs previous mesher vs dense grid "
-                 "(same evaluator, same run)")
+    fig.suptitle("Mesh error against CPU time: compiled band vs previous (numpy) mesher vs dense "
+                 "grid (same evaluator, same run)")
     fig.tight_layout()
     from sdfcore.io_utils import atomic_path
     with atomic_path(path) as tmp:

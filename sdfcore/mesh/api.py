@@ -69,9 +69,11 @@ def _decimate(vertices, faces, budget: int):
 
 def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=False,
           bounds=None, measure=True, progress=None, cancel=None, block=BLOCK, cull=True,
-          threads=1, samples=QUALITY_SAMPLES, prune=True):
+          threads=1, samples=QUALITY_SAMPLES, prune=True, workers=None):
     """(trimesh mesh, report dict). The steps and their timings are in the report; with
-    measure=False the report has counts and timings only (no topology, no distances)."""
+    measure=False the report has counts and timings only (no topology, no distances).
+    threads: torch's intra-op threads; workers: evaluation threads (default two, one chunk of
+    points each, see field.torch_threads)."""
     t_import = time.perf_counter()
     import skimage.measure  # noqa: F401  (first use in a process costs seconds; timed apart)
     import torch  # noqa: F401
@@ -79,7 +81,7 @@ def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=Fa
     if triangles is not None and int(triangles) < 4:
         raise ValueError(f"triangle budget must be at least 4, got {triangles}")
     scene.validate()
-    field = SceneField(scene)
+    field = SceneField(scene, workers=workers)
     times = {"startup": time.perf_counter() - t_import}
     t_start = time.perf_counter()
     times["cpu"] = {"start": time.process_time()}
