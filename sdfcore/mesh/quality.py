@@ -9,6 +9,7 @@ distance to the mesh. Hausdorff is the worse of the two maxima, Chamfer-L1 the m
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from .field import SceneField
 
@@ -17,26 +18,58 @@ def topology(vertices: np.ndarray, faces: np.ndarray) -> dict:
     """Counts, watertightness (every edge in exactly two triangles), consistent winding (those
     two use it in opposite directions), enclosed volume (positive: normals point outwards), area.
     """
-    v = np.asarray(vertices, float)
-    f = np.asarray(faces, np.int64)
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    cross = np.cross(b - a, c - a)
-    volume = float((a * cross).sum() / 6.0)
-    n = np.int64(len(v))
-    src = np.concatenate([f[:, 0], f[:, 1], f[:, 2]])
-    dst = np.concatenate([f[:, 1], f[:, 2], f[:, 0]])
-    forward = np.sort(src * n + dst)
-    consistent = bool(np.all(forward[1:] != forward[:-1]))     # no directed edge used twice
-    if consistent:      # then closed <=> every directed edge has its reverse
-        watertight = bool(len(f)) and bool(np.array_equal(forward, np.sort(dst * n + src)))
-    else:
-        _, counts = np.unique(np.minimum(src, dst) * n + np.maximum(src, dst),
-                              return_counts=True)
-        watertight = bool(len(f)) and bool(np.all(counts == 2))
-    return {"vertices": int(len(v)), "triangles": int(len(f)), "watertight": watertight,
-            "winding_consistent": consistent,
-            "volume": volume, "area": float(np.linalg.norm(cross, axis=1).sum() / 2),
-            "outward": volume > 0}
+    v = np.ascontiguousarray(vertices, np.float64)
+    f = np.ascontiguousarray(faces, np.int64)
+    watertight, consistent, volume, area = _topology(v, f)
+    return {"vertices": int(len(v)), "triangles": int(len(f)),
+            "watertight": bool(len(f)) and bool(watertight),
+            "winding_consistent": bool(consistent), "volume": float(volume),
+            "area": float(area), "outward": float(volume) > 0}
+
+
+@njit(cache=True)
+def _topology(v, f):
+    """(watertight, consistent, volume, area): directed edges grouped by their first vertex
+    (counting sort), then each edge's uses and its reverse's looked up among a few neighbours."""
+    n = len(v)
+    start = np.zeros(n + 1, np.int64)
+    for t in range(len(f)):
+        for k in range(3):
+            start[f[t, k] + 1] += 1
+    for i in range(n):
+        start[i + 1] += start[i]
+    nxt = start[:-1].copy()
+    dst = np.empty(3 * len(f), np.int64)
+    volume = 0.0
+    area = 0.0
+    for t in range(len(f)):
+        for k in range(3):
+            s = f[t, k]
+            dst[nxt[s]] = f[t, (k + 1) % 3]
+            nxt[s] += 1
+        a, b, c = f[t, 0], f[t, 1], f[t, 2]
+        ux, uy, uz = v[b, 0] - v[a, 0], v[b, 1] - v[a, 1], v[b, 2] - v[a, 2]
+        wx, wy, wz = v[c, 0] - v[a, 0], v[c, 1] - v[a, 1], v[c, 2] - v[a, 2]
+        cx, cy, cz = uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx
+        volume += (v[a, 0] * cx + v[a, 1] * cy + v[a, 2] * cz) / 6.0
+        area += np.sqrt(cx * cx + cy * cy + cz * cz) / 2.0
+    watertight = True
+    consistent = True
+    for s in range(n):
+        for i in range(start[s], start[s + 1]):
+            d = dst[i]
+            same = 0
+            for j in range(start[s], start[s + 1]):
+                same += dst[j] == d
+            back = 0
+            if d != s:
+                for j in range(start[d], start[d + 1]):
+                    back += dst[j] == s
+            if same != 1:
+                consistent = False
+            if same + back != 2:   # an undirected edge in exactly two triangles
+                watertight = False
+    return watertight, consistent, volume, area
 
 
 def sample_surface(vertices: np.ndarray, faces: np.ndarray, n: int, rng) -> np.ndarray:
