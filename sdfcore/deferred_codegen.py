@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from . import primitives as prims
-from .codegen import GLSL_VERSION, _slot, scene_bound, select, shader_text, shape_spheres
+from .codegen import GLSL_VERSION, _slot, scene_bound, select, shader_text, shape_spheres, step_scale
 from .scene import Op, Scene
 
 IMPOSTOR_VERTEX = GLSL_VERSION + """
@@ -63,16 +63,18 @@ def deferred_capacity(n: int) -> int:
 def deferred_source(pass_name: str, index: int | None = None, capacity: int = 64) -> str:
     """Fragment source of one deferred pass: for shape type `index`, or the resolve pass."""
     head = GLSL_VERSION + "precision highp float;\n"
-    if pass_name in ("resolve", "sky", "depth", "light"):
+    records = ("struct ShapeData { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; };\n"
+               f"layout(std140) uniform Shapes {{ ShapeData u_shapes[{capacity}]; }};\n")
+    if pass_name == "resolve":      # reads each pixel's colour from its shape's record
+        return head + "#define PASS_RESOLVE\n" + records + shader_text("deferred.glsl")
+    if pass_name in ("sky", "depth", "light"):
         return head + f"#define PASS_{pass_name.upper()}\n" + shader_text("deferred.glsl")
     if pass_name not in DEFERRED_PASSES:
         raise ValueError(f"unknown deferred pass {pass_name!r}: one of {DEFERRED_PASSES}, "
                          "resolve, sky, depth or light")
     p = prims.get(index)
     args = ", ".join(["q"] + [_slot("u_index", sl.index) for sl in p.slots])
-    return (head + f"#define PASS_{pass_name.upper()}\n" + select({p.fn}) + "\n"
-            "struct ShapeData { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; };\n"
-            f"layout(std140) uniform Shapes {{ ShapeData u_shapes[{capacity}]; }};\n"
+    return (head + f"#define PASS_{pass_name.upper()}\n" + select({p.fn}) + "\n" + records +
             "struct BoxData { vec4 lo; vec4 hi; };\n"
             f"layout(std140) uniform Boxes {{ BoxData u_boxes[{capacity}]; }};\n"
             "uniform int u_index;\n"
@@ -80,11 +82,15 @@ def deferred_source(pass_name: str, index: int | None = None, capacity: int = 64
             f"    return {p.fn}({args});\n}}\n\n" + shader_text("deferred.glsl"))
 
 
-def pack_boxes(boxes, capacity: int) -> np.ndarray:
-    """The Boxes uniform block (float32 (capacity, 8): lo.xyz, 0, hi.xyz, 0) of local_boxes."""
+def pack_boxes(scene: Scene, boxes, capacity: int) -> np.ndarray:
+    """The Boxes uniform block, float32 (capacity, 8): per shape its local box (local_boxes)
+    lo.xyz, the march's step scale, hi.xyz, 0. Each shape is marched alone, so only a shape
+    whose distance is not exact is under-relaxed (codegen.step_scale does it for a whole
+    scene, as the single pass must)."""
     lo, hi = boxes[0], boxes[1]
     out = np.zeros((capacity, 8), np.float32)
     out[:len(lo), 0:3] = lo
+    out[:len(lo), 3] = [step_scale(Scene([s])) for s in scene.visible_shapes()]
     out[:len(hi), 4:7] = hi
     return out
 

@@ -84,26 +84,22 @@ class GBuffer:
     occlusion ones at 1/scale of it (with their own depth buffer when scale > 1)."""
     size: tuple[int, int]
     scale: int
-    normal: object
-    data: object
-    albedo: object
+    data: object            # (ray distance, shape id or -1, octahedral normal): deferred.glsl
     depth: object
     shadow: object
     ao0: object
     ao1: object
     light: object           # (shadow, occlusion, distance, id) at the lighting scale
     low_depth: object       # the G-buffer's depth at the lighting scale (depth itself at 1)
-    geometry: object        # framebuffers: normal + data + albedo + depth
+    geometry: object        # framebuffers: data + depth
     shadows: object         # shadow (+ low_depth, tested, never written)
     occlusion: object       # ao0 + ao1 (+ low_depth, likewise)
     lights: object          # light
     low_depths: object      # low_depth alone (scale > 1; else None)
-    clearable: object       # data + depth: all the resolve needs cleared (normal, albedo: not)
 
     def release(self) -> None:
         owned = [self.geometry, self.shadows, self.occlusion, self.lights, self.low_depths,
-                 self.clearable, self.normal, self.data, self.albedo, self.depth, self.shadow,
-                 self.ao0, self.ao1, self.light]
+                 self.data, self.depth, self.shadow, self.ao0, self.ao1, self.light]
         if self.low_depth is not self.depth:
             owned.append(self.low_depth)
         for obj in owned:
@@ -275,7 +271,7 @@ class Renderer:
         ctx, size = self.ctx, (width, height)
         low = (-(-width // scale), -(-height // scale))
         self.allocations += 1
-        normal, data, albedo = (ctx.texture(size, 4, dtype="f4") for _ in range(3))
+        data = ctx.texture(size, 4, dtype="f4")
         depth = ctx.depth_renderbuffer(size)
         shadow, ao1 = ctx.texture(low, 1, dtype="f4"), ctx.texture(low, 1, dtype="f4")
         ao0, light = ctx.texture(low, 4, dtype="f4"), ctx.texture(low, 4, dtype="f4")
@@ -283,11 +279,10 @@ class Renderer:
         shadows = ctx.framebuffer([shadow], low_depth)
         occlusion = ctx.framebuffer([ao0, ao1], low_depth)
         shadows.depth_mask = occlusion.depth_mask = False   # their clears keep the depth too
-        self._gbuffer = GBuffer(size, scale, normal, data, albedo, depth, shadow, ao0, ao1, light,
-                                low_depth, ctx.framebuffer([normal, data, albedo], depth),
-                                shadows, occlusion, ctx.framebuffer([light]),
-                                None if scale == 1 else ctx.framebuffer(depth_attachment=low_depth),
-                                ctx.framebuffer([data], depth))
+        self._gbuffer = GBuffer(size, scale, data, depth, shadow, ao0, ao1, light, low_depth,
+                                ctx.framebuffer([data], depth), shadows, occlusion,
+                                ctx.framebuffer([light]),
+                                None if scale == 1 else ctx.framebuffer(depth_attachment=low_depth))
         return self._gbuffer
 
     def _draw_deferred(self, scene: Scene, fbo, width: int, height: int, spheres) -> None:
@@ -297,12 +292,12 @@ class Renderer:
         capacity = deferred_codegen.deferred_capacity(len(shapes))
         programs = {(p, s.index): self.deferred_program(p, s.index, capacity)
                     for p in deferred_codegen.DEFERRED_PASSES for s in shapes}
-        resolve, sky = self.deferred_program("resolve")[0], self.deferred_program("sky")
+        resolve, sky = self.deferred_program("resolve", None, capacity)[0], self.deferred_program("sky")
         light, depth = self.deferred_program("light"), self.deferred_program("depth")
         g = self._targets(width, height)
         scale = g.scale
-        samplers = {"u_gnormal": g.normal, "u_gdata": g.data, "u_galbedo": g.albedo,
-                    "u_shadow": g.shadow, "u_ao0": g.ao0, "u_ao1": g.ao1, "u_light": g.light}
+        samplers = {"u_gdata": g.data, "u_shadow": g.shadow, "u_ao0": g.ao0, "u_ao1": g.ao1,
+                    "u_light": g.light}
         values = self.uniform_values(scene, width, height, spheres)
         values["u_scale"] = scale
         for prog in [p for p, _ in programs.values()] + [resolve, sky[0], light[0], depth[0]]:
@@ -349,7 +344,7 @@ class Renderer:
         packed[:len(shapes)] = codegen.pack_shapes(scene, spheres)[:len(shapes)]
         ubo = ctx.buffer(packed.tobytes())
         ubo.bind_to_uniform_block(0)
-        box_ubo = ctx.buffer(deferred_codegen.pack_boxes(boxes, capacity).tobytes())
+        box_ubo = ctx.buffer(deferred_codegen.pack_boxes(scene, boxes, capacity).tobytes())
         box_ubo.bind_to_uniform_block(1)
         st = scene.settings
 
@@ -381,8 +376,8 @@ class Renderer:
         vao = ctx.vertex_array(resolve, [(vbo, "2f", "in_pos")])
         extra = not st.original_look and (st.shadows or st.ambient_occlusion)
         try:
-            g.clearable.scissor = work
-            g.clearable.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=work)
+            g.geometry.scissor = work
+            g.geometry.clear(0.0, -1.0, 0.0, 0.0, depth=1.0, viewport=work)    # id -1: sky
             clock("setup")
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.depth_func = "<"

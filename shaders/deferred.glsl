@@ -60,6 +60,21 @@ vec3 pixelRay() {
     return rayAt(gbufferPixel());
 }
 
+// The G-buffer is one float target: (ray distance, shape id or -1 for sky, normal in the
+// octahedral encoding); colour comes from the shape's record, view depth from the ray. Every
+// texel fetch costs llvmpipe about as much as the shading around it, so fewer is faster.
+vec2 octEncode(vec3 n) {
+    vec2 e = n.xy / (abs(n.x) + abs(n.y) + abs(n.z));
+    return n.z >= 0.0 ? e : (1.0 - abs(e.yx)) * vec2(e.x >= 0.0 ? 1.0 : -1.0, e.y >= 0.0 ? 1.0 : -1.0);
+}
+
+vec3 octDecode(vec2 e) {
+    vec3 n = vec3(e, 1.0 - abs(e.x) - abs(e.y));
+    float t = max(-n.z, 0.0);
+    n.xy += vec2(n.x >= 0.0 ? -t : t, n.y >= 0.0 ? -t : t);
+    return normalize(n);
+}
+
 // (entry, exit) of the ray on a sphere; exit < entry when it misses
 vec2 sphereSpan(vec3 ro, vec3 rd, vec4 s) {
     vec3 oc = ro - s.xyz;
@@ -72,7 +87,6 @@ vec2 sphereSpan(vec3 ro, vec3 rd, vec4 s) {
 
 #if defined(PASS_PRIMARY) || defined(PASS_SHADOW) || defined(PASS_AO)   // one shape's passes
 uniform int u_max_steps;
-uniform float u_step_scale;
 
 // the shape's bounding sphere grown by what a hit test may accept outside its surface
 vec4 shapeSphere() {
@@ -96,9 +110,7 @@ vec2 boxSpan(vec3 ro, vec3 rd, float pad) {
 #endif
 
 #ifdef PASS_PRIMARY
-layout(location = 0) out vec4 f_normal;
-layout(location = 1) out vec4 f_data;     // (ray distance, shape id, hit, view depth)
-layout(location = 2) out vec4 f_albedo;
+layout(location = 0) out vec4 f_gbuffer;  // (ray distance, shape id, octahedral normal)
 
 void main() {
     vec3 rd = pixelRay();
@@ -112,14 +124,14 @@ void main() {
     float t_far = min(min(span.y, box.y), u_max_dist);
     if (t_far < t) discard;
     bool hit = false, bisect = false;
-    float prev = t;
+    float prev = t, step_scale = u_boxes[u_index].lo.w;     // this shape's own relaxation
     for (int i = 0; i < u_max_steps; i++) {
         float d = mapD(ro + rd * t);
         float eps = u_hit_eps * max(1.0, t);
         if (d < -eps && i > 0) { bisect = true; break; }
         if (d < eps) { hit = true; break; }
         prev = t;
-        t += d * u_step_scale;
+        t += d * step_scale;
         if (t > t_far) break;
     }
     if (bisect) {
@@ -142,17 +154,14 @@ void main() {
                         (k == 1 || k == 3) ? 1.0 : -1.0);
         nsum += tap * mapD(p + tap * h);
     }
-    vec3 n = normalize(nsum);
     gl_FragDepth = t / u_max_dist;
-    f_normal = vec4(n, 0.0);
-    f_data = vec4(t, float(u_index), 1.0, t * dot(rd, u_cam_fwd));
-    // a hard union takes the colour of the shape that is nearest, which is this one
-    f_albedo = vec4(u_shapes[u_index].col.rgb, 1.0);
+    // a hard union takes the colour of the shape that is nearest, which is this one: the
+    // resolve pass reads it from the record of the id kept here
+    f_gbuffer = vec4(t, float(u_index), octEncode(normalize(nsum)));
 }
 #endif
 
 #if !defined(PASS_PRIMARY) && !defined(PASS_SKY)
-uniform sampler2D u_gnormal;
 uniform sampler2D u_gdata;
 #endif
 
@@ -161,9 +170,9 @@ uniform sampler2D u_gdata;
 void surfaceAt(out vec3 p, out vec3 n) {
     ivec2 px = gbufferPixel();
     vec4 g = texelFetch(u_gdata, px, 0);
-    if (g.z < 0.5) discard;
+    if (g.y < 0.0) discard;
     p = u_cam_pos + rayAt(px) * g.x;
-    n = texelFetch(u_gnormal, px, 0).xyz;
+    n = octDecode(g.zw);
 }
 #endif
 
@@ -171,7 +180,7 @@ void surfaceAt(out vec3 p, out vec3 n) {
 // the G-buffer's depth at this pass's scale: the shadow and occlusion passes test against it
 void main() {
     vec4 g = texelFetch(u_gdata, gbufferPixel(), 0);
-    if (g.z < 0.5) discard;
+    if (g.y < 0.0) discard;
     gl_FragDepth = g.x / u_max_dist;       // as the primary pass wrote it
 }
 #endif
@@ -179,19 +188,32 @@ void main() {
 #if defined(PASS_LIGHT) || defined(PASS_RESOLVE)
 uniform int u_shadows;
 uniform int u_ao;
+
+// two values in [0, 1] in one float, 12 bits each (exact integers in a float's 24 bits)
+float pack2(vec2 v) {
+    vec2 q = floor(clamp(v, 0.0, 1.0) * 4095.0 + 0.5);
+    return q.x * 4096.0 + q.y;
+}
+
+vec2 unpack2(float f) {
+    float hi = floor(f / 4096.0);
+    return vec2(hi, f - hi * 4096.0) / 4095.0;
+}
 #endif
 
 #ifdef PASS_LIGHT
 uniform sampler2D u_shadow;
 uniform sampler2D u_ao0;
 uniform sampler2D u_ao1;
-layout(location = 0) out vec4 f_light;    // (shadow, occlusion, ray distance, shape id)
+// (shadow and occlusion, ray distance, shape id, normal): pack2ed pairs, the normal's
+// octahedral coordinates mapped to [0, 1]
+layout(location = 0) out vec4 f_light;
 
 // the shapes' shadow and occlusion values folded as raymarch.glsl folds them
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
     vec4 g = texelFetch(u_gdata, gbufferPixel(), 0);
-    if (g.z < 0.5) { f_light = vec4(1.0, 1.0, 0.0, -1.0); return; }
+    if (g.y < 0.0) { f_light = vec4(pack2(vec2(1.0)), 0.0, -1.0, 0.0); return; }
     float sha = smoothstep(0.0, 1.0, clamp(texelFetch(u_shadow, px, 0).r, 0.0, 1.0));
     vec4 a0 = texelFetch(u_ao0, px, 0);
     float a1 = texelFetch(u_ao1, px, 0).r;
@@ -201,8 +223,8 @@ void main() {
         occ += (0.02 + 0.15 * float(k) - d) * sca;
         sca *= 0.85;
     }
-    f_light = vec4(u_shadows != 0 ? sha : 1.0, u_ao != 0 ? clamp(1.0 - 1.5 * occ, 0.0, 1.0) : 1.0,
-                   g.x, g.y);
+    vec2 light = vec2(u_shadows != 0 ? sha : 1.0, u_ao != 0 ? clamp(1.0 - 1.5 * occ, 0.0, 1.0) : 1.0);
+    f_light = vec4(pack2(light), g.x, g.y, pack2(g.zw * 0.5 + 0.5));
 }
 #endif
 
@@ -265,7 +287,6 @@ void main() {
 #endif
 
 #ifdef PASS_RESOLVE
-uniform sampler2D u_galbedo;
 uniform sampler2D u_light;
 uniform vec3 u_light_col;
 uniform float u_ambient;
@@ -289,14 +310,15 @@ vec2 upsampledLight(ivec2 px, vec4 g, vec3 n) {
         if (o.x > odd.x || o.y > odd.y) continue;
         ivec2 q = min(base + o, last);
         vec4 s = texelFetch(u_light, q, 0);
-        float facing = dot(texelFetch(u_gnormal, q * u_scale, 0).xyz, n);
-        float gap = abs(s.z - g.x) / (0.02 * g.x);
-        bool same = s.w == g.y;
+        vec2 light = unpack2(s.x);
+        float facing = dot(octDecode(unpack2(s.w) * 2.0 - 1.0), n);
+        float gap = abs(s.y - g.x) / (0.02 * g.x);
+        bool same = s.z == g.y;
         float w = same && gap <= 1.0 && facing >= 0.9 ? 1.0 : 0.0;
-        sum += w * s.xy;
+        sum += w * light;
         weight += w;
         float score = (same ? 4.0 : 0.0) + facing - min(gap, 2.0);
-        if (score > best) { best = score; likeliest = s.xy; }
+        if (score > best) { best = score; likeliest = light; }
     }
     return weight > 0.0 ? sum / weight : likeliest;
 }
@@ -306,14 +328,14 @@ void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
     vec2 uv = gl_FragCoord.xy / u_resolution;
     vec4 g = texelFetch(u_gdata, px, 0);
-    if (g.z < 0.5) {
+    if (g.y < 0.0) {
         f_colour = vec4(mix(u_sky_bottom, u_sky_top, uv.y), 1.0);
         f_data = vec4(0.0, -1.0, 0.0, 0.0);
         return;
     }
     vec3 rd = pixelRay();
-    vec3 n = texelFetch(u_gnormal, px, 0).xyz;
-    vec3 albedo = texelFetch(u_galbedo, px, 0).rgb;
+    vec3 n = octDecode(g.zw);
+    vec3 albedo = u_shapes[int(g.y)].col.rgb;
     vec3 tl = -normalize(u_light_dir);
     float lambert = max(dot(n, tl), 0.0);
     vec3 col;
@@ -324,6 +346,6 @@ void main() {
         col = litColour(albedo, n, rd, tl, lambert, light.x, light.y);
     }
     f_colour = vec4(clamp(col, 0.0, 1.0), 1.0);
-    f_data = g;
+    f_data = vec4(g.x, g.y, 1.0, g.x * dot(rd, u_cam_fwd));   // as raymarch.glsl writes it
 }
 #endif
