@@ -147,7 +147,8 @@ def distance_to_mesh(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray
     tri = vertices[faces]
     # zero-area triangles add no surface and would divide by zero below
     tri = tri[np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1) > 0]
-    tree = cKDTree(tri.mean(1))
+    # unbalanced, uncompacted: half the build time for the same (exact) neighbours
+    tree = cKDTree(tri.mean(1), balanced_tree=False, compact_nodes=False)
     k = min(k, len(tri))
     out = np.empty(len(points))
     for s in range(0, len(points), chunk):
