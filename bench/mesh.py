@@ -393,16 +393,16 @@ def chart(rows, path):
                            (axes[1], "hausdorff", "Hausdorff (world units)")):
         for scene, colour in colours.items():
             for method, style in (("band", "-o"), ("numpy", ":^"), ("dense", "--s")):
-                pts = sorted((r["cpu"], r[key]) for r in rows
+                pts = sorted((r["mesh_cpu"], r[key]) for r in rows
                              if r["scene"] == scene and r["method"] == method)
                 if pts:
                     ax.plot(*zip(*pts), style, color=colour, ms=4,
                             label=f"{scene} " + {"band": "compiled band", "numpy": "previous (numpy)",
                                                  "dense": "dense grid"}[method])
-        ax.axvspan(*FOGLEMAN_256, color="0.85", label="fogleman/sdf 256³ (readme)")
+        ax.axvspan(*FOGLEMAN_256, color="0.85", label="fogleman/sdf 256³ readme (wall, anchors.md)")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("CPU time to mesh (s), 64-512 cells")
+        ax.set_xlabel("CPU time of band + marching cubes (s), 64-512 cells")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=7, ncol=2)

@@ -67,6 +67,22 @@ def _decimate(vertices, faces, budget: int):
     return v, f, attempt + 1
 
 
+_KERNELS_LOADED = False
+
+
+def _load_kernels() -> None:
+    """Load (or, the first time on a machine, compile) the numba kernels by meshing a tiny
+    sphere once per process, so that this one-off cost is startup, not the export's time."""
+    global _KERNELS_LOADED
+    if _KERNELS_LOADED:
+        return
+    _KERNELS_LOADED = True
+    from ..scene import Shape
+    mesh, _ = build(Scene([Shape.of(2, slots={"a": 1.0})], name="kernels"), resolution=8,
+                    measure=False)
+    quality.topology(np.asarray(mesh.vertices), np.asarray(mesh.faces))
+
+
 def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=False,
           bounds=None, measure=True, progress=None, cancel=None, block=BLOCK, cull=True,
           threads=1, samples=QUALITY_SAMPLES, prune=True, workers=None):
@@ -75,9 +91,9 @@ def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=Fa
     threads: torch's intra-op threads; workers: evaluation threads (default two, one chunk of
     points each, see field.torch_threads)."""
     t_import = time.perf_counter()
-    import skimage.measure  # noqa: F401  (first use in a process costs seconds; timed apart)
-    import torch  # noqa: F401
+    import torch  # noqa: F401  (first use in a process costs seconds; timed apart)
     import trimesh  # noqa: F401
+    _load_kernels()
     if triangles is not None and int(triangles) < 4:
         raise ValueError(f"triangle budget must be at least 4, got {triangles}")
     scene.validate()
