@@ -74,13 +74,31 @@ def _topology(v, f):
 
 def sample_surface(vertices: np.ndarray, faces: np.ndarray, n: int, rng) -> np.ndarray:
     """n points uniformly by area on the triangles."""
-    a, b, c = (vertices[faces[:, i]] for i in range(3))
-    area = np.linalg.norm(np.cross(b - a, c - a), axis=1)
-    tri = rng.choice(len(faces), size=n, p=area / area.sum())
+    area, _ = _areas_and_centroids(np.ascontiguousarray(vertices, np.float64),
+                                   np.ascontiguousarray(faces, np.int64))
+    cdf = np.cumsum(area)
+    tri = np.minimum(np.searchsorted(cdf, rng.random(n) * cdf[-1], side="right"), len(faces) - 1)
+    a, b, c = (vertices[faces[tri, i]] for i in range(3))
     u, v = rng.random(n), rng.random(n)
     flip = u + v > 1
     u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    return a[tri] + u[:, None] * (b[tri] - a[tri]) + v[:, None] * (c[tri] - a[tri])
+    return a + u[:, None] * (b - a) + v[:, None] * (c - a)
+
+
+@njit(cache=True)
+def _areas_and_centroids(v, f):
+    """Twice each triangle's area (F,) and its centroid (F, 3), without (F, 3, 3) temporaries."""
+    area = np.empty(len(f))
+    centroid = np.empty((len(f), 3))
+    for t in range(len(f)):
+        a, b, c = f[t, 0], f[t, 1], f[t, 2]
+        ux, uy, uz = v[b, 0] - v[a, 0], v[b, 1] - v[a, 1], v[b, 2] - v[a, 2]
+        wx, wy, wz = v[c, 0] - v[a, 0], v[c, 1] - v[a, 1], v[c, 2] - v[a, 2]
+        cx, cy, cz = uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx
+        area[t] = np.sqrt(cx * cx + cy * cy + cz * cz)
+        for k in range(3):
+            centroid[t, k] = (v[a, k] + v[b, k] + v[c, k]) / 3.0
+    return area, centroid
 
 
 def project_to_surface(field: SceneField, points: np.ndarray, scale: float, voxel: float,
@@ -144,18 +162,20 @@ def distance_to_mesh(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray
     among the k nearest centroids (only possible next to very uneven triangles).
     """
     from scipy.spatial import cKDTree
-    tri = vertices[faces]
+    vertices = np.ascontiguousarray(vertices, np.float64)
+    area, centroid = _areas_and_centroids(vertices, np.ascontiguousarray(faces, np.int64))
     # zero-area triangles add no surface and would divide by zero below
-    tri = tri[np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1) > 0]
+    keep = np.flatnonzero(area > 0)
+    faces, centroid = faces[keep], centroid[keep]
     # unbalanced, uncompacted: half the build time for the same (exact) neighbours
-    tree = cKDTree(tri.mean(1), balanced_tree=False, compact_nodes=False)
-    k = min(k, len(tri))
+    tree = cKDTree(centroid, balanced_tree=False, compact_nodes=False)
+    k = min(k, len(faces))
     out = np.empty(len(points))
     for s in range(0, len(points), chunk):
         p = points[s:s + chunk]
         _, idx = tree.query(p, k=k)
         idx = idx.reshape(len(p), k)
-        t = tri[idx]
+        t = vertices[faces[idx]]
         q = closest_point_on_triangles(p[:, None, :], t[..., 0, :], t[..., 1, :], t[..., 2, :])
         out[s:s + chunk] = np.sqrt(((q - p[:, None, :]) ** 2).sum(-1)).min(1)
     return out
