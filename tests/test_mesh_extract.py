@@ -110,8 +110,8 @@ def test_samples_exactly_on_the_surface_are_merged():
 
 
 def test_a_surface_through_the_grid_faces_is_open_but_welded():
-    """A tilted plane reaches the grid's upper faces, where the voxel that would own an edge
-    lies outside the grid: those vertices are numbered by (sample, axis) instead."""
+    """A tilted plane reaches the grid's upper faces: an open mesh, still welded (vertices are
+    numbered by (sample, axis), whichever voxel meets them first)."""
     from skimage.measure import marching_cubes
     (x, y, z), h = axes(20)
     field = 0.3 * x + 0.5 * y + z - 0.1
@@ -122,3 +122,23 @@ def test_a_surface_through_the_grid_faces_is_open_but_welded():
     sv, sf, _, _ = marching_cubes(field.astype(np.float32), 0.0)
     assert (len(v), len(f)) == (len(sv), len(sf))
     assert t["area"] == pytest.approx(topology(sv * h - 1.3, sf)["area"], rel=1e-6)
+
+
+def test_topology_tells_open_flipped_doubled_and_inverted_meshes_apart():
+    (x, y, z), h = axes(16)
+    v, f = mesh_volume(np.sqrt(x * x + y * y + z * z) - 1.0, h=h)
+    closed = topology(v, f)
+    assert closed["watertight"] and closed["winding_consistent"] and closed["outward"]
+    assert closed["volume"] == pytest.approx(4 / 3 * np.pi, rel=0.05)       # 16 cells: coarse
+    opened = topology(v, f[1:])
+    assert not opened["watertight"] and opened["winding_consistent"]
+    flipped = f.copy()
+    flipped[0] = flipped[0, ::-1]
+    t = topology(v, flipped)         # every edge still in two triangles, one used twice one way
+    assert t["watertight"] and not t["winding_consistent"]
+    doubled = topology(v, np.concatenate([f, f[:1]]))
+    assert not doubled["watertight"] and not doubled["winding_consistent"]
+    inverted = topology(v, f[:, ::-1])
+    assert inverted["watertight"] and inverted["winding_consistent"] and not inverted["outward"]
+    assert inverted["volume"] == pytest.approx(-closed["volume"])
+    assert inverted["area"] == pytest.approx(closed["area"])
