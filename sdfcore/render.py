@@ -222,10 +222,10 @@ class Renderer:
         the single-pass shader. Both write the same two outputs (colour; distance, id, hit,
         depth) and honour the framebuffer's scissor (the editor's bands)."""
         failed = None
-        spheres = codegen.shape_spheres(scene)
+        boxes, spheres = deferred_codegen.shape_geometry(scene) if self.deferred else (None, None)
         if self.deferred and deferred_codegen.deferred_eligible(scene, spheres):
             try:
-                self._draw_deferred(scene, fbo, width, height, spheres)
+                self._draw_deferred(scene, fbo, width, height, spheres, boxes)
                 return scene
             except ShaderError as e:
                 failed = str(e)
@@ -285,7 +285,7 @@ class Renderer:
                                 None if scale == 1 else ctx.framebuffer(depth_attachment=low_depth))
         return self._gbuffer
 
-    def _draw_deferred(self, scene: Scene, fbo, width: int, height: int, spheres) -> None:
+    def _draw_deferred(self, scene: Scene, fbo, width: int, height: int, spheres, boxes) -> None:
         import moderngl
         ctx = self.ctx
         shapes = scene.visible_shapes()
@@ -300,7 +300,8 @@ class Renderer:
                     "u_light": g.light}
         values = self.uniform_values(scene, width, height, spheres)
         values["u_scale"] = scale
-        for prog in [p for p, _ in programs.values()] + [resolve, sky[0], light[0], depth[0]]:
+        unique = {id(p): p for p, _ in programs.values()}      # one per pass and shape type
+        for prog in list(unique.values()) + [resolve, sky[0], light[0], depth[0]]:
             self.set_uniforms(prog, scene, width, height, values)
             if prog.get("Shapes", None) is not None:
                 prog["Shapes"].binding = 0
@@ -316,7 +317,6 @@ class Renderer:
         sky[1].render(vertices=3)                   # the whole band; shapes' tiles follow
         clock("sky")
 
-        boxes = deferred_codegen.local_boxes(scene)
         rects = deferred_codegen.impostor_rects(scene, width, height, spheres, boxes)
         hulls = rects["shadow_polygon"].astype(np.float32)
         tiles = deferred_codegen.covered_tiles(rects["primary"], width, height)
@@ -340,9 +340,7 @@ class Renderer:
         x0, y0 = work[0] // scale, work[1] // scale
         low_band = _intersect((x0, y0, -(-(work[0] + work[2]) // scale) - x0,
                                -(-(work[1] + work[3]) // scale) - y0), (0, 0) + low_size)
-        packed = np.zeros((capacity, codegen.FLOATS_PER_SHAPE), np.float32)
-        packed[:len(shapes)] = codegen.pack_shapes(scene, spheres)[:len(shapes)]
-        ubo = ctx.buffer(packed.tobytes())
+        ubo = ctx.buffer(deferred_codegen.pack_records(scene, boxes, spheres, capacity).tobytes())
         ubo.bind_to_uniform_block(0)
         box_ubo = ctx.buffer(deferred_codegen.pack_boxes(scene, boxes, capacity).tobytes())
         box_ubo.bind_to_uniform_block(1)

@@ -267,3 +267,17 @@ def test_a_sphere_off_screen_gets_an_empty_rectangle():
     rects = deferred_codegen.impostor_rects(scene, 100, 100)["primary"]
     assert rects[0, 0] < rects[0, 2] and rects[0, 1] < rects[0, 3]
     assert rects[1, 0] >= rects[1, 2]                             # clipped away: not drawn
+
+
+def test_the_deferred_records_are_the_single_pass_records():
+    """shape_geometry and pack_records compute a whole scene at once what Shape and codegen
+    compute shape by shape: the same spheres and the same uniform block."""
+    scene = overlapping()
+    scene.shapes.append(Shape.of(8, position=(0, -2, 0)))              # an unbounded plane
+    boxes, spheres = deferred_codegen.shape_geometry(scene)
+    for (c, r), (c2, r2) in zip(spheres, codegen.shape_spheres(scene)):
+        assert np.allclose(c, c2, atol=1e-12) and (r == r2 or abs(r - r2) < 1e-12)
+    assert math.isinf(spheres[-1][1])
+    packed = deferred_codegen.pack_records(scene, boxes, spheres, 64)
+    assert np.array_equal(packed[:len(scene.shapes)], codegen.pack_shapes(scene))
+    assert not packed[len(scene.shapes):].any()
