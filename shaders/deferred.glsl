@@ -295,11 +295,11 @@ uniform int u_original_look;
 
 // (shadow, occlusion) at full-resolution pixel px from the light pass's samples at pixels
 // (u_scale x, u_scale y): the mean of those of the (up to) four around px that lie on px's
-// shape, within 2% of its distance and facing within 25 degrees of its normal (not across a
+// shape, within 2% of its distance and facing about as its normal does (not across a
 // silhouette or a crease); px on a sample takes that sample alone. A pixel with no such sample
 // (a feature thinner than the sample spacing) takes the likeliest one: its shape's, nearest
 // in normal and distance.
-vec2 upsampledLight(ivec2 px, vec4 g, vec3 n) {
+vec2 upsampledLight(ivec2 px, vec4 g) {
     ivec2 base = px / u_scale;
     ivec2 odd = px - base * u_scale;
     ivec2 last = textureSize(u_light, 0) - 1;
@@ -311,13 +311,16 @@ vec2 upsampledLight(ivec2 px, vec4 g, vec3 n) {
         ivec2 q = min(base + o, last);
         vec4 s = texelFetch(u_light, q, 0);
         vec2 light = unpack2(s.x);
-        float facing = dot(octDecode(unpack2(s.w) * 2.0 - 1.0), n);
+        // normals compared in the octahedral encoding (decoding costs a third of this pass):
+        // 0.3 apart there is about 20-35 degrees, so creases part, curved surfaces do not
+        vec2 turn = abs(unpack2(s.w) * 2.0 - 1.0 - g.zw);
+        float bend = max(turn.x, turn.y) / 0.3;
         float gap = abs(s.y - g.x) / (0.02 * g.x);
         bool same = s.z == g.y;
-        float w = same && gap <= 1.0 && facing >= 0.9 ? 1.0 : 0.0;
+        float w = same && gap <= 1.0 && bend <= 1.0 ? 1.0 : 0.0;
         sum += w * light;
         weight += w;
-        float score = (same ? 4.0 : 0.0) + facing - min(gap, 2.0);
+        float score = (same ? 4.0 : 0.0) - min(bend, 2.0) - min(gap, 2.0);
         if (score > best) { best = score; likeliest = light; }
     }
     return weight > 0.0 ? sum / weight : likeliest;
@@ -342,7 +345,7 @@ void main() {
     if (u_original_look != 0) {
         col = albedo * lambert;
     } else {
-        vec2 light = u_shadows != 0 || u_ao != 0 ? upsampledLight(px, g, n) : vec2(1.0);
+        vec2 light = u_shadows != 0 || u_ao != 0 ? upsampledLight(px, g) : vec2(1.0);
         col = litColour(albedo, n, rd, tl, lambert, light.x, light.y);
     }
     f_colour = vec4(clamp(col, 0.0, 1.0), 1.0);
