@@ -290,6 +290,7 @@ def main(argv=None) -> int:
                   f"{lo / r['mesh_time']:.1f}-{hi / r['mesh_time']:.1f}x; with colours and normals "
                   f"{r['time']:.3f} s wall ({r['cpu']:.3f} s CPU) = "
                   f"{lo / r['time']:.1f}-{hi / r['time']:.1f}x; Hausdorff {r['hvox']:.2f} voxels")
+    repeats(all_scenes["readme"], 256)
     jit_cost()
     report_cost(all_scenes["readme"], 256)
     variants(all_scenes)
@@ -297,11 +298,31 @@ def main(argv=None) -> int:
     return 0
 
 
+def repeats(scene, resolution, n=9):
+    """The same mesh n times: on a shared machine the minimum is the least disturbed run."""
+    walls, cpus, totals, total_cpus = [], [], [], []
+    for _ in range(n):
+        _, _, t, _, rep = ours(scene, resolution)
+        walls.append(rep["wall_mesh"])
+        cpus.append(rep["cpu_mesh"])
+        totals.append(t)
+        total_cpus.append(rep["cpu_total"])
+    lo, hi = FOGLEMAN_256
+    print(f"\n{scene.name} at {resolution}, {n} runs (load average {os.getloadavg()[0]:.1f}): "
+          f"mesh wall min {min(walls):.3f} s, median {np.median(walls):.3f} s (CPU min "
+          f"{min(cpus):.3f}, median {np.median(cpus):.3f}); with colours and normals wall min "
+          f"{min(totals):.3f} s, median {np.median(totals):.3f} s (CPU min {min(total_cpus):.3f}, "
+          f"median {np.median(total_cpus):.3f})")
+    print(f"vs fogleman/sdf's {lo}-{hi} s (anchors.md): mesh {lo / min(walls):.1f}-"
+          f"{hi / min(walls):.1f}x at the minimum, {lo / np.median(walls):.1f}-"
+          f"{hi / np.median(walls):.1f}x at the median")
+
+
 _JIT_SCRIPT = r"""
 import sys, time
 t0 = time.perf_counter()
 sys.path.insert(0, sys.argv[1])
-import numba, skimage.measure, torch, trimesh  # build() imports these first: not numba's cost
+import numba, torch, trimesh  # build() imports these first: not numba's cost
 t1 = time.perf_counter()
 from sdfcore.mesh.api import build
 from sdfcore.scene import Scene, Shape
@@ -334,7 +355,7 @@ def jit_cost():
             out.append([float(x) for x in run.stdout.split()])
     (imp, cold, warm), (imp2, cached, warm2) = out
     print(f"\nnumba {__import__('numba').__version__}: first mesh in a fresh process (sphere at "
-          f"32, after importing numba, torch, scikit-image and trimesh: {imp:.2f} s) "
+          f"32, after importing numba, torch and trimesh: {imp:.2f} s) "
           f"{cold:.2f} s with an empty cache (compiling every kernel), {cached:.2f} s with the "
           f"cache (loading them); a second mesh in the same process {min(warm, warm2):.3f} s "
           f"(the first includes deriving the marching-cubes table, ~0.1 s, and torch's first calls)")
@@ -353,24 +374,35 @@ def report_cost(scene, resolution):
 
 
 def variants(all_scenes):
-    """Block size, thread count, culling and sharp mode on one case each."""
+    """Block size, evaluation workers and batch size, pruning, culling and sharp mode."""
+    from sdfcore.mesh import field as field_module
     print("\nvariants (at 256):")
-    print(f"{'case':38s} {'time s':>7s} {'cpu s':>6s} {'mesh s':>7s} {'tris':>8s} "
-          f"{'shapes/sample':>13s} {'samples':>9s}")
+    print(f"{'case':38s} {'time s':>7s} {'cpu s':>6s} {'mesh s':>7s} {'mesh cpu':>8s} "
+          f"{'tris':>8s} {'shapes/sample':>13s} {'samples':>9s}")
+    default_chunk = field_module.CHUNK
     for label, scene, opts in [
             ("bottle block 8", "bottle", dict(block=8)),
             ("bottle block 16 (default)", "bottle", dict(block=16)),
             ("bottle block 32", "bottle", dict(block=32)),
             ("readme 1 evaluation worker", "readme", dict(workers=1)),
             ("readme 2 evaluation workers (default)", "readme", dict()),
+            ("readme batches of 16k points", "readme", dict(chunk=1 << 14)),
+            ("readme batches of 64k points (default)", "readme", dict(chunk=1 << 16)),
+            ("readme batches of 256k points", "readme", dict(chunk=1 << 18)),
             ("readme no voxel pruning", "readme", dict(prune=False)),
             ("readme no culling", "readme", dict(cull=False)),
             ("readme culling (default)", "readme", dict()),
             ("blend32 no culling", "blend32", dict(cull=False)),
             ("blend32 culling (default)", "blend32", dict())]:
-        v, f, t, mb, rep = ours(all_scenes[scene], 256, **opts)
-        print(f"{label:38s} {t:7.3f} {rep['cpu_total']:6.2f} {rep['wall_mesh']:7.3f} {len(f):8d} "
-              f"{rep['shapes_per_sample']:13.2f} {rep['samples_evaluated']:9d}", flush=True)
+        opts = dict(opts)
+        field_module.CHUNK = opts.pop("chunk", default_chunk)
+        try:
+            v, f, t, mb, rep = ours(all_scenes[scene], 256, **opts)
+        finally:
+            field_module.CHUNK = default_chunk
+        print(f"{label:38s} {t:7.3f} {rep['cpu_total']:6.2f} {rep['wall_mesh']:7.3f} "
+              f"{rep['cpu_mesh']:8.2f} {len(f):8d} {rep['shapes_per_sample']:13.2f} "
+              f"{rep['samples_evaluated']:9d}", flush=True)
     print("\nsharp features, readme scene (edge-heavy), marching cubes vs dual contouring:")
     for res in (64, 128):
         for sharp in (False, True):

@@ -251,20 +251,36 @@ def _scatter(values, rows, d):
         values[rows[i]] = d[i]
 
 
-@njit(cache=True)
 def _surface(corner, block, n_blocks, voxel_need, table, n1, n2, values):
     """The needed voxels whose corner signs differ: (voxels (N, 3), corner rows (N, 8), case)
     with the evaluated samples compacted (values (P',)), rows into them. Voxels come block by
-    block in `block` order (stable), so their order does not depend on the culling."""
-    first = np.zeros(n_blocks + 1, np.int64)
-    for i in range(len(block)):
-        first[block[i] + 1] += 1
-    for j in range(n_blocks):
+    block in `block` order (stable), so their order does not depend on the culling. (Four
+    kernels: as one, numba compiled it 1.5x slower.)"""
+    compact, kept = _compact(values)
+    cases, n = _cases(corner, voxel_need, table, n1, n2, values)
+    voxels, rows, case = _surface_voxels(corner, _stable_order(block, n_blocks), voxel_need,
+                                         table, n1, n2, cases, n, compact)
+    return voxels, rows, case, kept
+
+
+@njit(cache=True)
+def _stable_order(key, n_keys):
+    """Indices sorting `key` (values in 0..n_keys-1), stable: a counting sort."""
+    first = np.zeros(n_keys + 1, np.int64)
+    for i in range(len(key)):
+        first[key[i] + 1] += 1
+    for j in range(n_keys):
         first[j + 1] += first[j]
-    order = np.empty(len(block), np.int64)
-    for i in range(len(block)):
-        order[first[block[i]]] = i
-        first[block[i]] += 1
+    order = np.empty(len(key), np.int64)
+    for i in range(len(key)):
+        order[first[key[i]]] = i
+        first[key[i]] += 1
+    return order
+
+
+@njit(cache=True)
+def _compact(values):
+    """(new row of each evaluated sample, the evaluated values in order)."""
     compact = np.empty(len(values), np.int32)     # fewer than 2^31 samples
     kept = np.empty(len(values), np.float32)
     k = 0
@@ -273,7 +289,12 @@ def _surface(corner, block, n_blocks, voxel_need, table, n1, n2, values):
             compact[r] = k
             kept[k] = values[r]
             k += 1
-    kept = kept[:k].copy()
+    return compact, kept[:k].copy()
+
+
+@njit(cache=True)
+def _cases(corner, voxel_need, table, n1, n2, values):
+    """(M, 8) marching-cubes case of each needed voxel of each cell, and how many are cut."""
     cases = np.zeros((len(corner), 8), np.uint8)
     rows = np.empty(27, np.int64)
     inside = np.empty(27, np.bool_)
@@ -294,6 +315,12 @@ def _surface(corner, block, n_blocks, voxel_need, table, n1, n2, values):
                 cases[i, v] = case
                 if case != 0 and case != 255:
                     n += 1
+    return cases, n
+
+
+@njit(cache=True)
+def _surface_voxels(corner, order, voxel_need, table, n1, n2, cases, n, compact):
+    rows = np.empty(27, np.int64)
     voxels = np.empty((n, 3), np.int32)
     out_rows = np.empty((n, 8), np.int64)
     case_out = np.empty(n, np.uint8)
@@ -312,7 +339,7 @@ def _surface(corner, block, n_blocks, voxel_need, table, n1, n2, values):
                                                  + vz + (c >> 2 & 1)]]
                 case_out[k] = case
                 k += 1
-    return voxels, out_rows, case_out, kept
+    return voxels, out_rows, case_out
 
 
 # --- the band ---------------------------------------------------------------------------------
