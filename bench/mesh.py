@@ -418,7 +418,7 @@ def chart(rows, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.2))
     colours = {"sphere": "tab:blue", "bottle": "tab:green", "readme": "tab:red",
                "blend32": "tab:purple"}
     for ax, key, label in ((axes[0], "chamfer", "Chamfer-L1 (world units)"),
@@ -437,10 +437,11 @@ def chart(rows, path):
         ax.set_xlabel("CPU time of band + marching cubes (s), 64-512 cells")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=7, ncol=2)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=7)
     fig.suptitle("Mesh error against CPU time: compiled band vs previous (numpy) mesher vs dense "
                  "grid (same evaluator, same run)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.14, 1, 1))
     from sdfcore.io_utils import atomic_path
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
