@@ -176,3 +176,102 @@ def test_refinement_never_makes_the_fit_worse(small_set):
         assert after <= before + 1e-6
         assert rep["start_score"] == pytest.approx(before)
     assert target.score(_tensors(gt)) < 0.2      # the ground truth itself fits well
+
+
+def _probs(types, ranked):
+    """Type probabilities putting `ranked` (index -> prob) first, the rest sharing what is left."""
+    p = np.full(len(types), 0.0)
+    for index, v in ranked.items():
+        p[types.index(index)] = v
+    rest = [i for i in range(len(types)) if p[i] == 0]
+    p[rest] = (1 - p.sum()) / len(rest)
+    return p.tolist()
+
+
+def test_unsure_choices_offer_the_cnns_next_types_and_keep_the_centroid():
+    from sdfcore.learn.choices import discrete_choices, retype
+    from sdfcore.scene import Op, Scene, Shape
+    types = prims.DATASET_SHAPES
+    cone, box, sphere, cyl = (prims.BY_NAME[n].index for n in ("cone", "box", "sphere", "cylinder"))
+    shapes = [Shape.of(box, position=(0.0, 0.0, 0.0)),
+              Shape.of(cone, op=Op.SUBTRACT, position=(1.0, 0.5, 0.0), rotation=(30.0, 0.0, 20.0))]
+    info = [{"type_probs": _probs(types, {box: 0.95}), "op_probs": [1.0, 0.0, 0.0]},
+            {"type_probs": _probs(types, {cone: 0.5, sphere: 0.3, cyl: 0.15}),
+             "op_probs": [0.3, 0.02, 0.68], "dims_n": [0.5] * 12}]
+    ch = discrete_choices(Scene(shapes=shapes), info, types)
+    # the sure box gets nothing; the cone its next two types; the subtraction its union
+    assert [(c.shape, c.kind) for c in ch] == [(1, "type"), (1, "op")]
+    assert ch[0].options == [sphere, cyl] and ch[1].options == [Op.UNION]
+    as_sphere = retype(shapes[1], sphere, info[1]["dims_n"])
+    c_cone = np.asarray(shapes[1].position) - encoding.centroid_offset(
+        cone, shapes[1].dims, euler_matrix(shapes[1].rotation))
+    assert np.allclose(as_sphere.position, c_cone, atol=1e-9)      # a sphere's origin is its centroid
+    assert as_sphere.op == Op.SUBTRACT and as_sphere.rgb == pytest.approx(shapes[1].rgb)
+
+
+def test_refinement_takes_the_unsure_alternative_that_explains_the_image(gl_ctx):
+    from sdfcore.learn.choices import retype
+    from sdfcore.learn.data import frame_batch, render_scenes
+    from sdfcore.learn.decode import dataset_look
+    from sdfcore.learn.refine import Target, _tensors, refine_scene
+    from sdfcore.scene import Scene, Shape
+    types = prims.DATASET_SHAPES
+    sphere, box = prims.BY_NAME["sphere"].index, prims.BY_NAME["box"].index
+    gt = dataset_look(Scene(shapes=[Shape.of(sphere, slots={"a": 3.0}, position=(0.3, 0.2, 0.0),
+                                             rgb=(0.2, 0.9, 0.3))]))
+    colour, mask = render_scenes([gt], 128)
+    crops, cmasks, wins, _ = frame_batch(colour, mask)
+    dims_n, _ = encoding.normalise_dims(sphere, gt.shapes[0].dims)
+    # the CNN's (made-up) answer: a box, but the sphere nearly as likely
+    start = Scene(shapes=[retype(gt.shapes[0], box, dims_n)], camera=gt.camera, light=gt.light,
+                  settings=gt.settings)
+    info = [{"type_probs": _probs(types, {box: 0.5, sphere: 0.4}), "op_probs": [1.0, 0, 0],
+             "dims_n": dims_n.tolist()}]
+    crop, cmask = crops[0].astype(np.float32) / 255, cmasks[0].astype(np.float32) / 255
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)       # 3 s on one thread: time for the choice on a loaded machine
+    try:
+        out, rep = refine_scene(start, crop, cmask, wins[0], (128, 128), 3.0, shape_info=info,
+                                types=types)
+    finally:
+        torch.set_num_threads(threads)
+    assert rep["choices"] and rep["changed"] == [{"shape": 0, "kind": "type", "to": "Sphere"}]
+    assert out.shapes[0].index == sphere
+    target = Target(crop, cmask, wins[0], (128, 128), gt.camera, gt.light.direction)
+    assert target.score(_tensors(out)) <= rep["start_score"] + 1e-6
+    assert target.score(_tensors(out)) < 0.1
+
+
+def test_depth_pin_scales_the_scene_about_the_camera():
+    from sdfcore.learn.refine import _length_mask, _pin_depth, _tensors, centroid_depth
+    from sdfcore.scene import Scene, Shape
+    cone, box = prims.BY_NAME["cone"].index, prims.BY_NAME["box"].index
+    scene = Scene(shapes=[Shape.of(cone, position=(0.5, 1.0, 0.0), rotation=(20.0, 0.0, 40.0)),
+                          Shape.of(box, position=(-1.0, 0.0, 1.0))])
+    st = _tensors(scene)
+    cam = np.asarray(scene.camera.position, float)
+    d0 = centroid_depth(st, cam)
+    pos0, dims0 = st.position.detach().numpy().copy(), st.dims.detach().numpy().copy()
+    _pin_depth(st, cam, 1.1 * d0, _length_mask(st))
+    assert centroid_depth(st, cam) == pytest.approx(1.1 * d0, rel=1e-5)
+    assert np.allclose(st.position.detach().numpy(), cam + 1.1 * (pos0 - cam), atol=1e-4)
+    slope = [sl.index for sl in prims.get(cone).slots if "slope" in sl.label]
+    assert slope and np.allclose(st.dims.detach().numpy()[0, slope], dims0[0, slope])  # ratios stay
+    assert st.dims[1, 0].item() == pytest.approx(1.1 * dims0[1, 0], rel=1e-5)         # lengths scale
+
+
+def test_warm_start_copies_every_tensor_that_fits(tmp_path):
+    from sdfcore.learn.cnn import ModelConfig, SlotCNN
+    from sdfcore.learn.model_io import save_model
+    from sdfcore.learn.train import warm_start
+    types = prims.DATASET_SHAPES
+    torch.manual_seed(0)
+    src = SlotCNN(ModelConfig(types=types, width=8, hidden=64))
+    save_model(src, tmp_path / "w.safetensors")
+    same = SlotCNN(ModelConfig(types=types, width=8, hidden=64))
+    n_all = warm_start(same, tmp_path / "w.safetensors")
+    assert n_all == len(src.state_dict())
+    assert all(torch.equal(a, b) for a, b in zip(src.state_dict().values(), same.state_dict().values()))
+    bigger = SlotCNN(ModelConfig(types=types, width=8, hidden=64, input_size=96))   # 3x3 map
+    assert warm_start(bigger, tmp_path / "w.safetensors") == n_all - 1     # all but mlp.1.weight
+    assert torch.equal(bigger.features[0][0].weight, src.features[0][0].weight)

@@ -50,7 +50,9 @@ def decode_fields(fields: dict, types, b: int = 0, max_shapes: int | None = None
                                     float(fields["blend"][b, k]), centroid))
         info.append({"slot": int(k), "exist": float(ex[k]), "type": types[t],
                      "type_prob": float(type_p[k, t]), "op_prob": float(op_p[k, o]),
-                     "type_probs": type_p[k].tolist(), "op_probs": op_p[k].tolist()})
+                     "type_probs": type_p[k].tolist(), "op_probs": op_p[k].tolist(),
+                     # the slot's normalised dims: refinement reads them for another type
+                     "dims_n": fields["dims"][b, k].detach().numpy().tolist()})
     return dataset_look(Scene(shapes=shapes)), info
 
 

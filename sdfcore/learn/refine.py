@@ -1,9 +1,10 @@
 """Refinement: fit a scene's continuous parameters to the image, try alternatives, prune.
 
 The fit compares the soft silhouette and Lambert colour (``softrender``) with the framed
-target in the object window. Discrete choices get no gradient, so shapes whose type or
-operation the CNN was unsure of are re-tried with the runner-up; then each shape whose removal
-costs less than ``PRUNE_EPS`` is dropped. The best scene seen (by ``score``, no gradient) is
+target in the object window. Discrete choices get no gradient, so for shapes whose type or
+operation the CNN was unsure of its top-k alternatives are each fitted briefly and the one that
+explains the image best is kept (``choices``); then each shape whose removal costs less than
+``PRUNE_EPS`` is dropped and the rest fitted again. The best scene seen (by ``score``, no gradient) is
 returned, so the result is never worse than the start by that score.
 """
 from __future__ import annotations
@@ -23,13 +24,18 @@ from .softrender import render_soft, window_rays
 RES = 40
 STEPS = 24
 PRUNE_EPS = 0.01
+PRUNE_MODE = "linear"
 COLOUR_WEIGHT = 0.5
 # One view cannot tell size from distance: a silhouette fit alone may drift along the view ray
 # (the bench saw volumetric IoU fall from 0.5 s to 2 s of fitting while the silhouette got
 # better). A pull towards the start's positions (weight per squared unit) was tried at 0.2 and
 # 1.0 on 10 + 10 held-out scenes without a clear gain (within noise), so it is off by default.
 POSITION_PRIOR = 0.0
-LOW_PROB = 0.6
+# What the fit does instead: scaling the whole scene about the camera centre leaves its image
+# unchanged (perspective, directional light), so the fit has no say along that direction and
+# drifts. After every step the scene is scaled back so the mean camera distance of its shapes'
+# centroids stays the CNN's (a learned prior; the image says nothing about it).
+PIN_DEPTH = True
 
 
 class Target:
@@ -97,12 +103,50 @@ def _clamp_dims(st: SceneTensors) -> None:
         st.blend.clamp_(0, 1)
 
 
-def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: float = 0.03):
-    """Adam on position, rotation, dims, colour for `seconds`; (best scene, its score)."""
+def centroid_depth(st: SceneTensors, camera_pos) -> float:
+    """Mean distance of the shapes' centroids from the camera."""
+    from ..scene import euler_matrix
+    from .encoding import centroid_offset
+    pos, rot, dims = (t.detach().numpy().astype(float) for t in (st.position, st.rotation, st.dims))
+    cents = [pos[i] - centroid_offset(index, dims[i], euler_matrix(rot[i]))
+             for i, index in enumerate(st.index)]
+    return float(np.mean(np.linalg.norm(np.asarray(cents) - np.asarray(camera_pos, float), axis=1)))
+
+
+def _length_mask(st: SceneTensors) -> torch.Tensor:
+    """1 for the dims that are lengths (scale with the scene), 0 for slopes and unused slots."""
+    m = torch.zeros_like(st.dims)
+    for i, index in enumerate(st.index):
+        for sl in prims.get(index).slots:
+            if "slope" not in sl.label:
+                m[i, sl.index] = 1.0
+    return m
+
+
+def _pin_depth(st: SceneTensors, camera_pos, depth: float, lengths: torch.Tensor) -> None:
+    """Scale the scene about the camera so its centroid depth is `depth` (image unchanged)."""
+    now = centroid_depth(st, camera_pos)
+    if not (now > 1e-6 and math.isfinite(now)):
+        return
+    s = depth / now
+    cam = torch.as_tensor(np.asarray(camera_pos, float), dtype=st.position.dtype)
+    with torch.no_grad():
+        st.position.copy_(cam + (st.position - cam) * s)
+        st.dims.mul_(1 + (s - 1) * lengths)
+
+
+def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: float = 0.03,
+             pin_depth: bool | None = None):
+    """Adam on position, rotation, dims, colour for `seconds`; (best scene, its score).
+    With `pin_depth` (default PIN_DEPTH) the scene's centroid depth stays the start's."""
     from ..jobs import check
     if not scene.shapes:
         return scene, target.score(_tensors(scene))
     st = _tensors(scene)
+    cam = scene.camera.position
+    pin = PIN_DEPTH if pin_depth is None else pin_depth
+    lengths = _length_mask(st) if pin else None
+    depth = centroid_depth(st, cam) if pin else None
     opt = torch.optim.Adam([{"params": [st.position, st.dims, st.rgb], "lr": lr},
                             {"params": [st.rotation], "lr": lr * 60}])
     best, best_score = scene, math.inf
@@ -125,29 +169,13 @@ def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: floa
             if p.grad is not None:
                 p.grad.nan_to_num_(0.0)
         opt.step()
+        if pin:
+            _pin_depth(st, cam, depth, lengths)
         _clamp_dims(st)
         step_cost = time.perf_counter() - t if step_cost == 0 else 0.7 * step_cost + 0.3 * (time.perf_counter() - t)
-    target.step_cost = max(step_cost, getattr(target, "step_cost", 0.0))
+    if step_cost > 0:          # the latest running estimate: one spike of load must not stick
+        target.step_cost = step_cost
     return best, best_score
-
-
-def _alternatives(scene: Scene, shape_info, types) -> list[Scene]:
-    from .encoding import OPS, denormalise_dims, normalise_dims
-    out = []
-    for j, (shape, info) in enumerate(zip(scene.shapes, shape_info or [])):
-        if info["type_prob"] < LOW_PROB and len(info["type_probs"]) > 1:
-            ranked = np.argsort(info["type_probs"])[::-1]
-            alt = types[int(ranked[1])] if types[int(ranked[0])] == shape.index else types[int(ranked[0])]
-            n, _ = normalise_dims(shape.index, shape.dims)
-            lo_hi = np.where(n > 0, n, 0.5)
-            new = shape.copy(index=alt, dims=denormalise_dims(alt, lo_hi), name=prims.get(alt).name.lower())
-            out.append(_replace(scene, j, new))
-        if j > 0 and info["op_prob"] < LOW_PROB:
-            ranked = np.argsort(info["op_probs"])[::-1]
-            cur = OPS.index(shape.op) if shape.op in OPS else 0
-            alt = int(ranked[1]) if int(ranked[0]) == cur else int(ranked[0])
-            out.append(_replace(scene, j, shape.copy(op=OPS[alt])))
-    return out
 
 
 def _replace(scene: Scene, j: int, shape) -> Scene:
@@ -165,46 +193,98 @@ def _without(scene: Scene, j: int) -> Scene:
                  name=scene.name)
 
 
+FIT_SHARE = 0.35        # of the budget: the first fit of the CNN's scene
+CHOICE_SHARE = 0.4      # of the budget: fitting the alternatives of unsure types / operations
+PRIOR_WEIGHT = 0.01     # score units per nat of CNN probability (see the choice loop)
+MIN_FIT_STEPS = 4       # a candidate fitted for fewer steps than this is not worth comparing
+
+
 def refine_scene(scene: Scene, crop, cmask, window, frame_hw, seconds: float, shape_info=None,
                  types=None, progress=None, cancel=None) -> tuple[Scene, dict]:
-    """Fit, try alternatives, prune within `seconds`; never returns a worse score than the start."""
+    """Fit, try alternatives, prune, fit again within `seconds`; never returns a worse score
+    than the start.
+
+    Alternatives (``choices.discrete_choices``: the CNN's top-k types or operations of every
+    shape it was unsure of, least sure first): the current shape and each alternative are fitted
+    for the same short time from the fitted scene, and the best score wins, the CNN's
+    probability breaking near-ties (``PRIOR_WEIGHT``). The choices share ``CHOICE_SHARE`` of the budget; the least sure get theirs first."""
     from ..jobs import no_progress
+    from .choices import discrete_choices
     progress = progress or no_progress
     torch.set_num_threads(min(2, torch.get_num_threads()))
+    # the first optimiser of a process imports torch._dynamo (~2 s): not part of the budget
+    torch.optim.Adam([torch.zeros(1, requires_grad=True)])
     t0 = time.perf_counter()
     target = Target(crop, cmask, window, frame_hw, scene.camera, scene.light.direction)
     start_score = target.score(_tensors(scene))
-    best, best_score = scene, start_score
     left = lambda: seconds - (time.perf_counter() - t0)     # noqa: E731
+    cost = lambda: getattr(target, "step_cost", 0.0) or 0.05     # noqa: E731
+    fit = lambda sc, sec: optimise(sc, target, sec, cancel)     # noqa: E731
     progress(0.0, "fitting")
-    best, best_score = _pick(best, best_score, *optimise(scene, target, 0.5 * seconds, cancel))
-    tried = 0
-    cost = lambda: getattr(target, "step_cost", 0.0) or 0.1     # noqa: E731
-    for alt in _alternatives(best, shape_info, types or ()):
-        if left() < max(0.3 * seconds, 4 * cost()):
-            break
-        tried += 1
-        progress(1 - left() / seconds, "trying alternatives")
-        best, best_score = _pick(best, best_score,
-                                 *optimise(alt, target, max(0.1 * seconds, 3 * cost()), cancel))
+    best, best_score = _pick(scene, start_score, *fit(scene, FIT_SHARE * seconds))
+    choices = discrete_choices(scene, shape_info, types or ())
+    tried, changed = [], []
+    choice_end = seconds * (FIT_SHARE + CHOICE_SHARE)
+    for k, ch in enumerate(choices):
+        # an even share of what is left for the choices, per candidate (incumbent included)
+        n_cand = sum(len(c.options) + 1 for c in choices[k:])
+        per = (choice_end - (time.perf_counter() - t0)) / n_cand
+        if per < MIN_FIT_STEPS * cost():
+            # too little time for all: fit only as many candidates of this choice as fit
+            room = int((choice_end - (time.perf_counter() - t0)) // (MIN_FIT_STEPS * cost()))
+            if room < 2:
+                break
+            ch.options, ch.option_probs = ch.options[:room - 1], ch.option_probs[:room - 1]
+            per = MIN_FIT_STEPS * cost()
+        progress(1 - left() / seconds, f"trying {ch.kind} alternatives")
+        inc, inc_score = fit(best, per)
+        inc, inc_score = _pick(best, best_score, inc, inc_score)
+        # the CNN's belief breaks near-ties (look-alikes fit about equally well): compare
+        # score - PRIOR_WEIGHT x log(probability)
+        win, win_score, won = inc, inc_score, None
+        win_eff = inc_score - PRIOR_WEIGHT * math.log(max(ch.prob, 1e-3))
+        for cand, p in zip(ch.candidates(best.shapes[ch.shape]), ch.option_probs):
+            sc, sco = fit(_replace(best, ch.shape, cand), per)
+            eff = sco - PRIOR_WEIGHT * math.log(max(p, 1e-3))
+            if eff < win_eff:
+                win, win_score, win_eff, won = sc, sco, eff, cand
+        tried.append({"shape": ch.shape, "kind": ch.kind, "prob": ch.prob,
+                      "candidates": len(ch.options) + 1})
+        if won is not None:
+            changed.append({"shape": ch.shape, "kind": ch.kind,
+                            "to": prims.get(won.index).name if ch.kind == "type" else won.op.name})
+        best, best_score = win, win_score
     pruned = 0
     j = len(best.shapes) - 1
+    exist = [i.get("exist", 0.5) for i in shape_info] if shape_info and \
+        len(shape_info) == len(best.shapes) else [0.5] * len(best.shapes)
     while j >= 0 and len(best.shapes) > 1 and left() > max(0.05 * seconds, cost()):
         progress(1 - left() / seconds, "pruning")
         cand = _without(best, j)
         s = target.score(_tensors(cand))
-        if s < best_score + PRUNE_EPS:
+        if s < best_score + prune_threshold(exist[j]):
             best, best_score = cand, s
             pruned += 1
         j -= 1
     if left() > 2 * cost():              # spend what is left on the (pruned) scene
-        best, best_score = _pick(best, best_score, *optimise(best, target, left(), cancel))
+        best, best_score = _pick(best, best_score, *fit(best, left()))
     progress(1.0, "refined")
     if best_score > start_score:        # pruned within epsilon but not recovered: keep the start
         best, best_score = scene, start_score
-    return best, {"start_score": start_score, "score": best_score, "alternatives": tried,
-                  "pruned": pruned, "improved": best_score < start_score,
-                  "seconds": time.perf_counter() - t0}
+    return best, {"start_score": start_score, "score": best_score, "alternatives": len(tried),
+                  "choices": tried, "changed": changed, "pruned": pruned,
+                  "improved": best_score < start_score, "seconds": time.perf_counter() - t0}
+
+
+def prune_threshold(exist: float) -> float:
+    """How much worse a scene without a shape may score and still be preferred: PRUNE_EPS
+    for a shape the CNN was unsure exists (0.5), less for a surer one (PRUNE_MODE)."""
+    e = min(max(float(exist), 1e-3), 1 - 1e-3)
+    if PRUNE_MODE == "flat":
+        return PRUNE_EPS
+    if PRUNE_MODE == "linear":
+        return PRUNE_EPS * min(1.0, 2 * (1 - e))
+    return PRIOR_WEIGHT * math.log((1 - e) / e)       # "map": the same prior as the choices
 
 
 def _pick(a, sa, b, sb):

@@ -43,6 +43,10 @@ class TrainConfig:
     shown_only: bool = False                 # targets: only shapes the image shows (data.shape_visibility)
     pos_target: str = "origin"               # "centroid": the position head predicts centroids
     permute_channels: bool = True
+    # warm start: a safetensors file whose tensors of matching name and shape seed the model
+    # (a fresh run only; a resumed run continues from its checkpoint)
+    init_weights: str = ""
+    warmup_frac: float = 0.05                # of `steps`: linear learning-rate warm-up
     log_every: int = 25
     extra: dict = field(default_factory=dict)
 
@@ -219,6 +223,21 @@ def plot_losses(history: list[dict], path) -> None:
     plt.close(fig)
 
 
+def warm_start(model, path) -> int:
+    """Copy the tensors of `path` whose name and shape match `model`'s; returns how many.
+    Layers whose shape changed (e.g. the first linear layer after a larger input) keep their
+    fresh initialisation."""
+    from safetensors.torch import load_file
+    state = load_file(str(path))
+    own = model.state_dict()
+    match = {k: v for k, v in state.items() if k in own and own[k].shape == v.shape}
+    if not match:
+        raise ValueError(f"init_weights {path}: no tensor matches the model")
+    own.update(match)
+    model.load_state_dict(own)
+    return len(match)
+
+
 def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=None,
           resume: bool = True) -> dict:
     """Train (or resume) and write the weights; returns a summary dict."""
@@ -250,11 +269,13 @@ def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=No
                                  pos_target=cfg.pos_target))
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
     # warm-up then cosine, as a function of the step so a resumed run may extend `steps`
-    warm = max(1, cfg.steps // 20)
+    warm = max(1, int(cfg.steps * cfg.warmup_frac))
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: min(1.0, (s + 1) / warm) * (
         0.05 + 0.95 * 0.5 * (1 + np.cos(np.pi * min(1.0, s / max(cfg.steps, 1))))))
     step, history, best_val = 0, [], float("inf")
     ckpt = out / "checkpoint.pt"
+    if cfg.init_weights and not (resume and ckpt.exists()):
+        warm_start(model, cfg.init_weights)
     if resume and ckpt.exists():
         state = torch.load(ckpt, weights_only=False)
         if state.get("types") == list(types):
