@@ -20,15 +20,17 @@ from .scene import BLEND_SCALE, Op, Scene
 
 IMPOSTOR_VERTEX = GLSL_VERSION + """
 uniform vec4 u_rect;   // normalised device coordinates (x0, y0, x1, y1)
+uniform float u_depth; // window depth (0 near, 1 far): impostor_rects's "ao_depth"
 void main() {
     // a triangle strip over the rectangle: corner bits of the vertex index
     vec2 c = vec2(gl_VertexID & 1, gl_VertexID >> 1);
-    gl_Position = vec4(mix(u_rect.xy, u_rect.zw, c), 1.0, 1.0);
+    gl_Position = vec4(mix(u_rect.xy, u_rect.zw, c), 2.0 * u_depth - 1.0, 1.0);
 }
 """
 POLYGON_VERTEX = GLSL_VERSION + """
 uniform vec2 u_polygon[8];   // a convex polygon (NDC), drawn as a triangle fan
-void main() { gl_Position = vec4(u_polygon[gl_VertexID], 1.0, 1.0); }
+uniform float u_depth;       // window depth (0 near, 1 far): impostor_rects's "shadow_depth"
+void main() { gl_Position = vec4(u_polygon[gl_VertexID], 2.0 * u_depth - 1.0, 1.0); }
 """
 TILES_VERTEX = GLSL_VERSION + """
 in vec2 in_pos;        // corners of screen tiles, normalised device coordinates
@@ -190,7 +192,11 @@ def impostor_rects(scene: Scene, width: int, height: int, spheres=None, boxes=No
     x0 >= x1 or y0 >= y1 is off screen and is not drawn. shadow_polygon: per shape the convex
     hull (NDC, 8 vertices counter-clockwise, some repeated; may reach off screen) of the swept
     sphere's or the swept box's end rectangles, whichever is smaller: the shadow pass's tighter
-    outline inside its rectangle. `boxes`: local_boxes(scene), if already computed.
+    outline inside its rectangle. shadow_depth, ao_depth: per shape the window depth (ray
+    distance over max distance, as the primary pass writes it) beyond which no surface point
+    lies in the swept sphere, or within AO_REACH of the sphere: drawn at that depth, the pass's
+    outline fails the early depth test over every surface behind it (and over the sky).
+    `boxes`: local_boxes(scene), if already computed.
     """
     spheres = spheres or shape_spheres(scene)
     centres = np.array([c for c, _ in spheres], float).reshape(-1, 3)
@@ -216,6 +222,7 @@ def impostor_rects(scene: Scene, width: int, height: int, spheres=None, boxes=No
     # a hit point x - s * toward (x in the sphere) lies in the bound, so the centre's point
     # c - s * toward lies within br + radius of the bound's centre: that sphere's exit caps s
     length = -b + np.sqrt(np.maximum(b * b - (oc * oc).sum(1) + (br + radii) ** 2, 0.0))
+    length = np.minimum(length, _receiver_reach(centres, radii, toward))
     near = _sphere_rects(cam, centres, radii, width, height, clip=False)
     sweep = np.outer(length, toward)
     far = _sphere_rects(cam, centres - sweep, radii, width, height, clip=False)
@@ -227,8 +234,36 @@ def impostor_rects(scene: Scene, width: int, height: int, spheres=None, boxes=No
     box_far = _box_rects(cam, corners - sweep[:, None, :], width, height, clip=False)
     spheres_hull, boxes_hull = _hulls(near, far), _hulls(box_near, box_far)
     smaller = (_areas(boxes_hull) < _areas(spheres_hull))[:, None, None]
+    eye = np.asarray(cam.position, float)
+    # the swept sphere lies in the hull of its two end spheres: no point of it is farther
+    # from the eye than the farther end's centre plus the radius
+    shadow_far = np.maximum(np.linalg.norm(centres - eye, axis=1),
+                            np.linalg.norm(centres - sweep - eye, axis=1)) + radii
+    ao_far = np.linalg.norm(centres - eye, axis=1) + radii + AO_REACH
     return {"primary": primary, "shadow": shadow, "ao": ao,
-            "shadow_polygon": np.where(smaller, boxes_hull, spheres_hull)}
+            "shadow_polygon": np.where(smaller, boxes_hull, spheres_hull),
+            "shadow_depth": _window_depth(shadow_far, scene), "ao_depth": _window_depth(ao_far, scene)}
+
+
+def _receiver_reach(centres: np.ndarray, radii: np.ndarray, toward: np.ndarray) -> np.ndarray:
+    """Per shape how far from its centre, away from the light, a surface it shadows can lie.
+
+    Surfaces lie in the (padded) spheres of the shapes. A point x of sphere j whose ray
+    toward the light meets sphere i is x = c_i + v - s * toward with |v| <= r_i, so sphere j
+    meets that cylinder (its centre within r_i + r_j of the axis) and s <= (c_i - c_j) .
+    toward + r_j + r_i; the farthest such sphere sets the sweep (at least r_i: itself)."""
+    rel = centres[:, None, :] - centres[None, :, :]              # c_i - c_j
+    along = rel @ toward                                           # (i, j)
+    perp = np.linalg.norm(rel - along[..., None] * toward, axis=2)
+    reach = np.where(perp <= radii[:, None] + radii[None, :], along + radii[None, :] + radii[:, None],
+                     -np.inf)
+    return np.maximum(reach.max(axis=1, initial=-np.inf), radii)
+
+
+def _window_depth(distance: np.ndarray, scene: Scene) -> np.ndarray:
+    """Ray distances as window depths (deferred.glsl's gl_FragDepth), rounded up by more than
+    a 24-bit depth buffer's step, at most 1 (the far plane)."""
+    return np.minimum(distance / scene.settings.max_distance + 2.0 ** -16, 1.0)
 
 
 def _areas(polys: np.ndarray) -> np.ndarray:

@@ -365,9 +365,12 @@ class Renderer:
                 prog["u_index"].value = i
                 if pass_name == "shadow":   # the swept sphere's hull, inside its rectangle
                     prog["u_polygon"].write(hulls[i].tobytes())
+                    prog["u_depth"].value = rects["shadow_depth"][i]
                     vao.render(moderngl.TRIANGLE_FAN, vertices=8)
                     continue
                 prog["u_rect"].value = (x0, y0, x1, y1)
+                if pass_name == "ao":       # (the primary pass writes its own depth)
+                    prog["u_depth"].value = rects["ao_depth"][i]
                 vao.render(moderngl.TRIANGLE_STRIP, vertices=4)
 
         vbo = ctx.buffer(deferred_codegen.tile_vertices(tiles, width, height).tobytes())

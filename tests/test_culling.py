@@ -224,6 +224,11 @@ def check_rectangles(scene, w=320, h=200, seed=0):
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     toward = -np.asarray(scene.light.direction) / np.linalg.norm(scene.light.direction)
     bx, by, bz, br = codegen.scene_bound(scene)
+    centres = np.array([s.bounding_sphere()[0] for s in scene.shapes])
+    radii = np.array([s.bounding_sphere()[1] for s in scene.shapes])
+    eye = np.asarray(scene.camera.position, float)
+    reach = np.linalg.norm(centres - eye, axis=1) + radii
+    padded = radii + 0.05 + 2 * scene.settings.hit_epsilon * np.maximum(1.0, reach)
     for i, s in enumerate(scene.shapes):
         c, rad = s.bounding_sphere()
         lo, hi = s.world_bounds()
@@ -232,11 +237,17 @@ def check_rectangles(scene, w=320, h=200, seed=0):
         for name, pts in (("primary", solid),
                           ("ao", solid + dirs[::-1] * deferred_codegen.AO_REACH * rng.uniform(0, 1, (400, 1))),
                           ("shadow", solid - np.outer(rng.uniform(0, 2 * br, 400), toward))):
-            if name == "shadow":   # only points inside the scene's bound can be hit points
+            if name == "shadow":   # hit points lie in some shape's sphere (padded as the hit
+                # test reaches: deferred.glsl's shapeSphere) and inside the scene's bound
                 pts = pts[np.linalg.norm(pts - (bx, by, bz), axis=1) <= br]
+                pts = pts[(np.linalg.norm(pts[:, None] - centres, axis=2) <= padded).any(1)]
+                assert len(pts) > 20
             ndc, z = project(scene.camera, pts, w, h)
             ok = inside(rects[name][i], ndc) | (z <= 0)
             assert ok.all(), (name, i)
+            if name != "primary":  # the outline's depth is behind every point it stands for
+                depth = np.linalg.norm(pts - eye, axis=1) / scene.settings.max_distance
+                assert (depth < rects[name + "_depth"][i]).all(), (name, "depth", i)
             if name == "shadow":
                 ok = in_polygon(rects["shadow_polygon"][i], ndc) | (np.abs(ndc) > 1).any(1) | (z <= 0)
                 assert ok.all(), ("shadow polygon", i)
@@ -244,8 +255,9 @@ def check_rectangles(scene, w=320, h=200, seed=0):
 
 def test_rectangles_hold_every_point_a_pass_can_shade():
     """Points inside each shape's bounding sphere and world box (primary), within the occlusion
-    reach of those (ao), and those swept away from the light through the scene's bound (shadow)
-    project inside the pass's rectangle, and the swept ones inside the shadow pass's polygon."""
+    reach of those (ao), and those swept away from the light that lie in some shape's sphere
+    (shadow: a surface there may be shadowed by the shape) project inside the pass's
+    rectangle, and the swept ones inside the shadow pass's polygon."""
     scene = lattice(3, spacing=2.0)
     scene.camera = Camera(position=(3.0, 2.5, -5.5))            # close: some spheres near the eye
     scene.light = Light(direction=(0.3, -0.8, 0.52))
