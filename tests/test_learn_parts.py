@@ -275,3 +275,20 @@ def test_warm_start_copies_every_tensor_that_fits(tmp_path):
     bigger = SlotCNN(ModelConfig(types=types, width=8, hidden=64, input_size=96))   # 3x3 map
     assert warm_start(bigger, tmp_path / "w.safetensors") == n_all - 1     # all but mlp.1.weight
     assert torch.equal(bigger.features[0][0].weight, src.features[0][0].weight)
+
+
+def test_depth_ambiguity_ceiling_is_one_at_the_true_depth_and_falls_off():
+    from sdfcore.learn.ambiguity import depth_ratio, scaled_iou
+    from sdfcore.learn.decode import dataset_look
+    from sdfcore.scene import Scene, Shape
+    cone = prims.BY_NAME["cone"].index
+    gt = dataset_look(Scene(shapes=[Shape.of(cone, position=(0.0, 2.0, 0.0), rotation=(30.0, 0.0, 0.0))]))
+    assert scaled_iou(gt, 1.0) == pytest.approx(1.0)
+    near, far = scaled_iou(gt, 1.02), scaled_iou(gt, 1.1)
+    assert 0.5 < near < 0.99 and far < near
+    cam = np.asarray(gt.camera.position, float)
+    s = gt.shapes[0]
+    scaled = Scene(shapes=[s.copy(position=tuple(cam + 1.1 * (np.asarray(s.position) - cam)),
+                                  dims=tuple(d * (1.0 if k < 2 else 1.1) for k, d in enumerate(s.dims)))],
+                   camera=gt.camera)
+    assert depth_ratio(scaled, gt) == pytest.approx(1.1, rel=1e-6)   # slopes (a, b) do not scale

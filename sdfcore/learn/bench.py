@@ -28,7 +28,9 @@ training used 1000), 128x128 renders of the default camera unless the stratum sa
 
 Methods. **CNN**: `predict_image` without refinement (read, segment, frame, CNN, silhouette
 check). **CNN + refine Ns**: the same plus N seconds of refinement (soft sphere tracing on the
-torch evaluator, alternatives for unsure types/operations, pruning). **optimise from scratch**:
+torch evaluator with the scene's depth held at the CNN's; the CNN's top-3 types/operations of
+every shape it is unsure of (< 0.9), each fitted equally briefly; existence-weighted pruning;
+see `refine.py`). **optimise from scratch**:
 the same refinement from 4 heuristic single-shape starts (random type, at the object's centre
 ray, sized to it), best of 4, same total budget. **NeRF k views**: a tiny CPU NeRF trained on k
 posed 32x32 views of the ground truth (k = 1 is the input view; it gets more input than the CNN
@@ -137,6 +139,18 @@ def run_scratch(stratum_data, budget, count, restarts=4):
     return preds, times
 
 
+def depth_ceiling(preds, gts) -> dict:
+    """The ground truth scaled about the camera by the CNN's depth ratio, per scene: its image
+    is the input image exactly, so this is what a perfect image fit at the CNN's depth gets."""
+    from .ambiguity import depth_ratio, scaled_iou
+    ratios = [depth_ratio(p, g) if p.shapes else float("nan") for p, g in zip(preds, gts)]
+    ious = [scaled_iou(g, r) for g, r in zip(gts, ratios)]
+    err = [abs(r - 1) for r in ratios if np.isfinite(r)]
+    return {"n": len(gts), "vol_iou": _nanmean(ious), "input_iou": 1.0,
+            "depth_error_median": float(np.median(err)) if err else math.nan,
+            "time_median": math.nan, "time_p90": math.nan}
+
+
 def _fmt(v, digits=3):
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "-"
@@ -173,6 +187,8 @@ def chart(results: dict, path) -> None:
     markers = {"CNN": "o", "CNN + refine": "s", "optimise from scratch": "^", "NeRF": "D"}
     for ax, name in zip(axes[0], names):
         for method, s in results[name].items():
+            if not math.isfinite(s.get("time_median", math.nan)):
+                continue            # the depth ceiling has no time: it is in the table only
             family = next((f for f in markers if method.startswith(f)), "CNN")
             if family == "CNN" and method != "CNN":
                 family = "CNN + refine" if "refine" in method else family
@@ -269,6 +285,8 @@ def run_accuracy_bench(per_stratum=60, strata=None, budgets=(0.5, 2.0), refine_s
         progress(si / len(chosen), f"{st.name}: CNN")
         preds, times, extra = run_cnn(d, weights)
         res["CNN"] = _summary(score_scenes(preds, d["scenes"], d["images"], times, extra))
+        if st.name in REFINE_STRATA:
+            res["ground truth at the CNN's depth"] = depth_ceiling(preds, d["scenes"])
         if st.name in REFINE_STRATA and refine_scenes > 0:
             sub = {k: v[:refine_scenes] for k, v in d.items()}
             res[f"CNN (same {refine_scenes} scenes)"] = _summary(score_scenes(
