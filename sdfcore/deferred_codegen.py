@@ -193,9 +193,10 @@ def impostor_rects(scene: Scene, width: int, height: int, spheres=None, boxes=No
     hull (NDC, 8 vertices counter-clockwise, some repeated; may reach off screen) of the swept
     sphere's or the swept box's end rectangles, whichever is smaller: the shadow pass's tighter
     outline inside its rectangle. shadow_depth, ao_depth: per shape the window depth (ray
-    distance over max distance, as the primary pass writes it) beyond which no surface point
+    distance over max distance, as the primary pass writes it) nearer than which no point
     lies in the swept sphere, or within AO_REACH of the sphere: drawn at that depth, the pass's
-    outline fails the early depth test over every surface behind it (and over the sky).
+    outline fails the early depth test over every surface in front of it (and over the sky,
+    which the passes' depth buffer holds at 0).
     `boxes`: local_boxes(scene), if already computed.
     """
     spheres = spheres or shape_spheres(scene)
@@ -235,14 +236,15 @@ def impostor_rects(scene: Scene, width: int, height: int, spheres=None, boxes=No
     spheres_hull, boxes_hull = _hulls(near, far), _hulls(box_near, box_far)
     smaller = (_areas(boxes_hull) < _areas(spheres_hull))[:, None, None]
     eye = np.asarray(cam.position, float)
-    # the swept sphere lies in the hull of its two end spheres: no point of it is farther
-    # from the eye than the farther end's centre plus the radius
-    shadow_far = np.maximum(np.linalg.norm(centres - eye, axis=1),
-                            np.linalg.norm(centres - sweep - eye, axis=1)) + radii
-    ao_far = np.linalg.norm(centres - eye, axis=1) + radii + AO_REACH
+    # the swept sphere is the capsule around the segment from c to c - sweep: no point of it
+    # is nearer the eye than the segment's nearest point less the radius
+    seg = -sweep
+    s = np.clip(np.einsum("ij,ij->i", eye - centres, seg) / np.maximum((seg * seg).sum(1), 1e-12), 0, 1)
+    shadow_near = np.linalg.norm(centres + s[:, None] * seg - eye, axis=1) - radii
+    ao_near = np.linalg.norm(centres - eye, axis=1) - radii - AO_REACH
     return {"primary": primary, "shadow": shadow, "ao": ao,
             "shadow_polygon": np.where(smaller, boxes_hull, spheres_hull),
-            "shadow_depth": _window_depth(shadow_far, scene), "ao_depth": _window_depth(ao_far, scene)}
+            "shadow_depth": _window_depth(shadow_near, scene), "ao_depth": _window_depth(ao_near, scene)}
 
 
 def _receiver_reach(centres: np.ndarray, radii: np.ndarray, toward: np.ndarray) -> np.ndarray:
@@ -261,9 +263,9 @@ def _receiver_reach(centres: np.ndarray, radii: np.ndarray, toward: np.ndarray) 
 
 
 def _window_depth(distance: np.ndarray, scene: Scene) -> np.ndarray:
-    """Ray distances as window depths (deferred.glsl's gl_FragDepth), rounded up by more than
-    a 24-bit depth buffer's step, at most 1 (the far plane)."""
-    return np.minimum(distance / scene.settings.max_distance + 2.0 ** -16, 1.0)
+    """Ray distances as window depths (deferred.glsl's gl_FragDepth), rounded down by more
+    than a 24-bit depth buffer's step, at least 0 (the near plane)."""
+    return np.maximum(distance / scene.settings.max_distance - 2.0 ** -16, 0.0)
 
 
 def _areas(polys: np.ndarray) -> np.ndarray:

@@ -90,18 +90,17 @@ class GBuffer:
     ao0: object
     ao1: object
     light: object           # (shadow, occlusion, distance, id) at the lighting scale
-    low_depth: object       # the G-buffer's depth at the lighting scale (depth itself at 1)
+    low_depth: object       # the G-buffer's depth at the lighting scale, the sky at 0
     geometry: object        # framebuffers: data + depth
     shadows: object         # shadow (+ low_depth, tested, never written)
     occlusion: object       # ao0 + ao1 (+ low_depth, likewise)
     lights: object          # light
-    low_depths: object      # low_depth alone (scale > 1; else None)
+    low_depths: object      # low_depth alone
 
     def release(self) -> None:
         owned = [self.geometry, self.shadows, self.occlusion, self.lights, self.low_depths,
                  self.data, self.depth, self.shadow, self.ao0, self.ao1, self.light]
-        if self.low_depth is not self.depth:
-            owned.append(self.low_depth)
+        owned.append(self.low_depth)
         for obj in owned:
             if obj is not None:
                 obj.release()
@@ -275,14 +274,14 @@ class Renderer:
         depth = ctx.depth_renderbuffer(size)
         shadow, ao1 = ctx.texture(low, 1, dtype="f4"), ctx.texture(low, 1, dtype="f4")
         ao0, light = ctx.texture(low, 4, dtype="f4"), ctx.texture(low, 4, dtype="f4")
-        low_depth = depth if scale == 1 else ctx.depth_renderbuffer(low)
+        low_depth = ctx.depth_renderbuffer(low)
         shadows = ctx.framebuffer([shadow], low_depth)
         occlusion = ctx.framebuffer([ao0, ao1], low_depth)
         shadows.depth_mask = occlusion.depth_mask = False   # their clears keep the depth too
         self._gbuffer = GBuffer(size, scale, data, depth, shadow, ao0, ao1, light, low_depth,
                                 ctx.framebuffer([data], depth), shadows, occlusion,
                                 ctx.framebuffer([light]),
-                                None if scale == 1 else ctx.framebuffer(depth_attachment=low_depth))
+                                ctx.framebuffer(depth_attachment=low_depth))
         return self._gbuffer
 
     def _draw_deferred(self, scene: Scene, fbo, width: int, height: int, spheres, boxes) -> None:
@@ -385,15 +384,20 @@ class Renderer:
             use(g.geometry, (width, height), work)
             draw_pass("primary")
             clock("primary")
-            if extra and scale > 1:         # the G-buffer's depth at the samples
-                use(g.low_depths, low_size, low_band, (0.0, 0.0, 0.0, 0.0))
+            if extra:                       # the G-buffer's depth at the samples, the sky at 0
+                g.low_depths.viewport = (0, 0) + low_size
+                g.low_depths.scissor = low_band
+                g.low_depths.clear(depth=0.0, viewport=low_band)
+                g.low_depths.use()
                 for unit, tex in enumerate(samplers.values()):
                     tex.use(unit)
+                ctx.depth_func = "1"        # always
                 depth[1].render(vertices=3)
                 clock("depth")
-            # shadow and occlusion outlines lie on the far plane: where the G-buffer holds sky
-            # (depth 1) the early depth test drops their fragments before the shader runs
-            ctx.depth_func = ">"
+            # each shadow and occlusion outline lies at the nearest depth it can matter at:
+            # where the G-buffer holds a nearer surface, or sky (depth 0), the early depth test
+            # drops its fragments before the shader runs
+            ctx.depth_func = "<"
             ctx.blend_equation = moderngl.MIN
             ctx.enable(moderngl.BLEND)
             if extra and st.shadows:

@@ -22,8 +22,9 @@
 // pass interpolates those between the samples around each pixel that lie on the same shape at
 // about the same distance (a joint bilateral upsampling), so no shadow bleeds across a
 // silhouette. Pixels (2x, 2y) get exactly the full-resolution value. Shadow and occlusion
-// fragments over the sky never run: their outlines are drawn at the far plane against the
-// depth of the G-buffer (the early depth test rejects them before the shader).
+// fragments over the sky, or over surfaces nearer than anything a shape can shadow or
+// occlude, never run: each outline is drawn at that nearest depth, tested against the
+// G-buffer's depth with the sky at 0 (the early depth test rejects them before the shader).
 
 uniform vec3 u_cam_pos;
 uniform vec3 u_cam_fwd;
@@ -177,7 +178,8 @@ void surfaceAt(out vec3 p, out vec3 n) {
 #endif
 
 #ifdef PASS_DEPTH
-// the G-buffer's depth at this pass's scale: the shadow and occlusion passes test against it
+// the G-buffer's depth at this pass's scale, the sky left at 0 (the clear): the shadow and
+// occlusion passes test against it
 void main() {
     vec4 g = texelFetch(u_gdata, gbufferPixel(), 0);
     if (g.y < 0.0) discard;

@@ -245,9 +245,9 @@ def check_rectangles(scene, w=320, h=200, seed=0):
             ndc, z = project(scene.camera, pts, w, h)
             ok = inside(rects[name][i], ndc) | (z <= 0)
             assert ok.all(), (name, i)
-            if name != "primary":  # the outline's depth is behind every point it stands for
+            if name != "primary":  # the outline lies in front of every point it stands for
                 depth = np.linalg.norm(pts - eye, axis=1) / scene.settings.max_distance
-                assert (depth < rects[name + "_depth"][i]).all(), (name, "depth", i)
+                assert (depth > rects[name + "_depth"][i]).all(), (name, "depth", i)
             if name == "shadow":
                 ok = in_polygon(rects["shadow_polygon"][i], ndc) | (np.abs(ndc) > 1).any(1) | (z <= 0)
                 assert ok.all(), ("shadow polygon", i)
