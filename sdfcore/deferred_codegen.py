@@ -77,7 +77,9 @@ def deferred_source(pass_name: str, index: int | None = None, capacity: int = 64
                          "resolve, sky, depth or light")
     p = prims.get(index)
     args = ", ".join(["q"] + [_slot("u_index", sl.index) for sl in p.slots])
-    return (head + f"#define PASS_{pass_name.upper()}\n" + select({p.fn}) + "\n" + records +
+    # an exact distance never steps inside: its march needs no bisection (deferred.glsl)
+    exact = "#define EXACT_DISTANCE\n" if p.kind == "exact" else ""
+    return (head + f"#define PASS_{pass_name.upper()}\n" + exact + select({p.fn}) + "\n" + records +
             "struct BoxData { vec4 lo; vec4 hi; };\n"
             f"layout(std140) uniform Boxes {{ BoxData u_boxes[{capacity}]; }};\n"
             "uniform int u_index;\n"

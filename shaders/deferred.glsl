@@ -129,12 +129,16 @@ void main() {
     for (int i = 0; i < u_max_steps; i++) {
         float d = mapD(ro + rd * t);
         float eps = u_hit_eps * max(1.0, t);
+#ifndef EXACT_DISTANCE
         if (d < -eps && i > 0) { bisect = true; break; }
+#endif
         if (d < eps) { hit = true; break; }
         prev = t;
         t += d * step_scale;
         if (t > t_far) break;
     }
+#ifndef EXACT_DISTANCE
+    // (llvmpipe runs the block for every fragment, true or not: left out where it cannot be)
     if (bisect) {
         // a step landed inside (only where a distance is not a true bound): as raymarch.glsl
         float lo = prev, hi = t;
@@ -145,6 +149,7 @@ void main() {
         t = lo;
         hit = true;
     }
+#endif
     if (!hit) discard;
     vec3 p = ro + rd * t;
     float h = 5e-4 * max(1.0, t);
