@@ -11,8 +11,8 @@ draws these hard-union scenes deferred, one draw per shape (shaders/deferred.gls
 "single pass" rows draw the same scenes with the one generated shader (no culling, as before),
 and the "full-res light" rows deferred with shadows and occlusion at every pixel instead of
 every other one (Renderer(lighting_scale=1)), so each is compared side by side in one run.
-Frame times are wall (best of the frames) and CPU (process time of that frame: llvmpipe's
-threads together). Goals (issue 3): >= 30 fps dragging 4 shapes, a still frame <= 0.5 s, 64
+Frame times are wall (best of the frames) and CPU (process time, llvmpipe's threads
+together: of that frame dragging, the least of the rounds still). Goals (issue 3): >= 30 fps dragging 4 shapes, a still frame <= 0.5 s, 64
 spread-out shapes <= 3x the cost of 4.
 
 The 64-shape view shows about ten times the surface of the 4-shape one, and a deferred frame
@@ -196,7 +196,8 @@ def main(argv=None) -> int:
             t0, c0 = time.perf_counter(), time.process_time()
             viewports[label].update(scene, cameras[label], 1000, w, h, interacting=False, adaptive=True)
             frame = (time.perf_counter() - t0, time.process_time() - c0)
-            stills[label] = min(stills.get(label, frame), frame)
+            best = stills.get(label, frame)     # least wall and least CPU, each on its own
+            stills[label] = (min(best[0], frame[0]), min(best[1], frame[1]))
     rows = [row if len(row) > 2 else (row[0], "still", *stills[row[0]], 1.0) for row in rows]
     for vp in viewports.values():
         vp.release()
@@ -219,7 +220,8 @@ def main(argv=None) -> int:
         print(f"{label:18s} {mode:15s} {t * 1000:9.1f} {cpu * 1000:8.1f} {1 / t:6.1f} {scale:9.0%}  "
               f"{round(w * scale)}x{round(h * scale)}")
     print("(still, N bands: the editor's UI frame while it refines = the slowest band;")
-    print(" CPU ms: process time of the frame with the best wall time, llvmpipe's threads together)")
+    print(" CPU ms: process time, llvmpipe's threads together: dragging, of the frame with the best wall")
+    print(" time; still, the least of the rounds)")
     still = {label: (t, cpu) for label, mode, t, cpu, _ in rows if mode == "still"}
     drag4 = next(t for label, mode, t, _, _ in rows if label == "4 shapes" and mode == "drag shape")
 
