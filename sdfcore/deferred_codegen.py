@@ -339,6 +339,36 @@ def covered_tiles(rects: np.ndarray, width: int, height: int) -> np.ndarray:
     return grid
 
 
+def pass_bands(tiles: np.ndarray, scissor, width: int, height: int, scale: int):
+    """(work, low_size, low_band) of a frame: the pixel rectangle (x, y, w, h) the G-buffer
+    passes draw, the lighting targets' size and their rectangle; None when no covered tile
+    meets the caller's scissor. The resolve pass of a band (the scissor, within the covered
+    tiles' bounds) reads lighting samples up to `scale` pixels beyond it: the G-buffer is
+    drawn that much wider, so a picture drawn in bands is the whole picture."""
+    if not tiles.any():
+        return None
+    rows, cols = np.nonzero(tiles)
+    x0, y0 = int(cols.min()) * TILE, int(rows.min()) * TILE
+    covered = (x0, y0, (int(cols.max()) + 1) * TILE - x0, (int(rows.max()) + 1) * TILE - y0)
+    band = _clip_rect(_clip_rect(scissor, (0, 0, width, height)), covered)
+    if band[2] <= 0 or band[3] <= 0:
+        return None
+    work = _clip_rect((band[0] - scale, band[1] - scale, band[2] + 2 * scale, band[3] + 2 * scale),
+                      (0, 0, width, height))
+    low_size = (-(-width // scale), -(-height // scale))
+    lx, ly = work[0] // scale, work[1] // scale
+    low_band = _clip_rect((lx, ly, -(-(work[0] + work[2]) // scale) - lx,
+                           -(-(work[1] + work[3]) // scale) - ly), (0, 0) + low_size)
+    return work, low_size, low_band
+
+
+def _clip_rect(a, b) -> tuple[int, int, int, int]:
+    """Intersection of two (x, y, width, height) rectangles; width or height 0 when empty."""
+    x0, y0 = max(a[0], b[0]), max(a[1], b[1])
+    x1, y1 = min(a[0] + a[2], b[0] + b[2]), min(a[1] + a[3], b[1] + b[3])
+    return (x0, y0, max(0, x1 - x0), max(0, y1 - y0))
+
+
 def tile_vertices(grid: np.ndarray, width: int, height: int) -> np.ndarray:
     """Two triangles per covered tile, NDC float32 (6 per tile, 2 each)."""
     r, c = np.nonzero(grid)

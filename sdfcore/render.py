@@ -81,7 +81,7 @@ def lighting_scale_default() -> int:
 @dataclass
 class GBuffer:
     """The deferred path's targets, allocated at the largest size drawn so far; the shadow and
-    occlusion ones at 1/scale of it (with their own depth buffer when scale > 1)."""
+    occlusion ones at 1/scale of it, with their own depth buffer."""
     size: tuple[int, int]
     scale: int
     data: object            # (ray distance, shape id or -1, octahedral normal): deferred.glsl
@@ -89,7 +89,7 @@ class GBuffer:
     shadow: object
     ao0: object
     ao1: object
-    light: object           # (shadow, occlusion, distance, id) at the lighting scale
+    light: object           # the light pass's (shadow and occlusion, distance, id, normal)
     low_depth: object       # the G-buffer's depth at the lighting scale, the sky at 0
     geometry: object        # framebuffers: data + depth
     shadows: object         # shadow (+ low_depth, tested, never written)
@@ -98,12 +98,9 @@ class GBuffer:
     low_depths: object      # low_depth alone
 
     def release(self) -> None:
-        owned = [self.geometry, self.shadows, self.occlusion, self.lights, self.low_depths,
-                 self.data, self.depth, self.shadow, self.ao0, self.ao1, self.light]
-        owned.append(self.low_depth)
-        for obj in owned:
-            if obj is not None:
-                obj.release()
+        for obj in (self.geometry, self.shadows, self.occlusion, self.lights, self.low_depths,
+                    self.data, self.depth, self.shadow, self.ao0, self.ao1, self.light, self.low_depth):
+            obj.release()
 
 
 class Renderer:
@@ -319,43 +316,26 @@ class Renderer:
         rects = deferred_codegen.impostor_rects(scene, width, height, spheres, boxes)
         hulls = rects["shadow_polygon"].astype(np.float32)
         tiles = deferred_codegen.covered_tiles(rects["primary"], width, height)
-        x, y, w, h = fbo.scissor
-        band = _intersect((x, y, w, h), (0, 0, width, height))
-        if tiles.any():
-            rows, cols = np.nonzero(tiles)
-            t = deferred_codegen.TILE
-            covered = (int(cols.min()) * t, int(rows.min()) * t,
-                       (int(cols.max()) + 1) * t - int(cols.min()) * t,
-                       (int(rows.max()) + 1) * t - int(rows.min()) * t)
-            band = _intersect(band, covered)
-        if not tiles.any() or band[2] <= 0 or band[3] <= 0:
+        bands = deferred_codegen.pass_bands(tiles, fbo.scissor, width, height, scale)
+        if bands is None:                   # nothing of a shape inside the caller's scissor
             return
-        # the resolve of a band reads lighting samples up to `scale` pixels beyond it: the
-        # G-buffer is drawn that much wider, so a picture drawn in bands is the whole picture
-        grow = scale
-        work = _intersect((band[0] - grow, band[1] - grow, band[2] + 2 * grow, band[3] + 2 * grow),
-                          (0, 0, width, height))
-        low_size = (-(-width // scale), -(-height // scale))
-        x0, y0 = work[0] // scale, work[1] // scale
-        low_band = _intersect((x0, y0, -(-(work[0] + work[2]) // scale) - x0,
-                               -(-(work[1] + work[3]) // scale) - y0), (0, 0) + low_size)
+        work, low_size, low_band = bands
         ubo = ctx.buffer(deferred_codegen.pack_records(scene, boxes, spheres, capacity).tobytes())
         ubo.bind_to_uniform_block(0)
         box_ubo = ctx.buffer(deferred_codegen.pack_boxes(scene, boxes, capacity).tobytes())
         box_ubo.bind_to_uniform_block(1)
         st = scene.settings
 
-        def use(target, size, scissor, clear=None) -> None:
+        def use(target, size, scissor, clear=None, depth=1.0, sample=True) -> None:
             target.viewport = (0, 0) + size
             target.scissor = scissor
             if clear is not None:
-                target.clear(*clear, viewport=scissor)
+                target.clear(*clear, depth=depth, viewport=scissor)
             target.use()
+            for unit, tex in enumerate(samplers.values() if sample else ()):
+                tex.use(unit)
 
         def draw_pass(pass_name: str) -> None:
-            if pass_name != "primary":      # the primary pass writes the G-buffer: no sampling
-                for unit, tex in enumerate(samplers.values()):
-                    tex.use(unit)
             for i, s in enumerate(shapes):
                 x0, y0, x1, y1 = rects[pass_name][i]
                 if x0 >= x1 or y0 >= y1:
@@ -376,21 +356,15 @@ class Renderer:
         vao = ctx.vertex_array(resolve, [(vbo, "2f", "in_pos")])
         extra = not st.original_look and (st.shadows or st.ambient_occlusion)
         try:
-            g.geometry.scissor = work
-            g.geometry.clear(0.0, -1.0, 0.0, 0.0, depth=1.0, viewport=work)    # id -1: sky
+            # (the primary pass writes the G-buffer: it samples nothing; id -1 is sky)
+            use(g.geometry, (width, height), work, (0.0, -1.0, 0.0, 0.0), sample=False)
             clock("setup")
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.depth_func = "<"
-            use(g.geometry, (width, height), work)
             draw_pass("primary")
             clock("primary")
             if extra:                       # the G-buffer's depth at the samples, the sky at 0
-                g.low_depths.viewport = (0, 0) + low_size
-                g.low_depths.scissor = low_band
-                g.low_depths.clear(depth=0.0, viewport=low_band)
-                g.low_depths.use()
-                for unit, tex in enumerate(samplers.values()):
-                    tex.use(unit)
+                use(g.low_depths, low_size, low_band, (0.0,) * 4, depth=0.0)
                 ctx.depth_func = "1"        # always
                 depth[1].render(vertices=3)
                 clock("depth")
@@ -411,15 +385,13 @@ class Renderer:
             ctx.disable(moderngl.BLEND | moderngl.DEPTH_TEST)
             if extra:
                 use(g.lights, low_size, low_band)
-                for unit, tex in enumerate(samplers.values()):
-                    tex.use(unit)
                 light[1].render(vertices=3)
                 clock("light")
         finally:
             ctx.disable(moderngl.BLEND | moderngl.DEPTH_TEST)
             ctx.blend_equation = moderngl.FUNC_ADD
             ctx.depth_func = "<"
-        fbo.use()
+        fbo.use()                           # the caller's scissor: the band it asked for
         fbo.viewport = (0, 0, width, height)
         for unit, tex in enumerate(samplers.values()):
             tex.use(unit)
@@ -492,13 +464,6 @@ class _PassClock:
             t = self.now()
             self.seconds[name] = self.seconds.get(name, 0.0) + t - self.t
             self.t = t
-
-
-def _intersect(a, b) -> tuple[int, int, int, int]:
-    """Intersection of two (x, y, width, height) rectangles; width or height 0 when empty."""
-    x0, y0 = max(a[0], b[0]), max(a[1], b[1])
-    x1, y1 = min(a[0] + a[2], b[0] + b[2]), min(a[1] + a[3], b[1] + b[3])
-    return (x0, y0, max(0, x1 - x0), max(0, y1 - y0))
 
 
 _DEFAULT: Renderer | None = None
