@@ -2,12 +2,17 @@
 
 What may differ, and why the tolerances: the deferred passes build each pixel's ray from
 gl_FragCoord instead of the interpolated full-screen coordinate (a rounding level on some
-pixels, as the dataset's tile positions show); each shape is marched from its own bounding
-sphere, so a hit lands at another point within the hit epsilon (depths within 3e-3, a normal
-a little different on thin or grazing features, a silhouette pixel in or out); and the soft
-shadow is marched shape by shape, so its penumbra is sampled at other points and is not cut
-short by the union march's 64-step budget. Identical masks and ids up to a few silhouette
-pixels, and fewer than 1% of the hit pixels more than 8 levels apart, hold all of that.
+pixels, as the dataset's tile positions show); each shape is marched from where the ray
+enters its bounding sphere and box, so a hit lands at another point within the hit epsilon
+(depths within 3e-3, a normal a little different on thin or grazing features, a silhouette
+pixel in or out); the soft shadow is marched shape by shape, so its penumbra is sampled at
+other points and is not cut short by the union march's 64-step budget; and each shape is
+marched with its own step scale (the single pass under-relaxes every shape when one distance
+is a bound, and then runs out of steps on a few grazing rays the deferred path hits).
+Identical masks and ids up to a few silhouette pixels, and fewer than 1% of the hit pixels
+more than 8 levels apart, hold all of that with shadows and occlusion at every pixel
+(lighting_scale=1). The default samples them at every other pixel and interpolates along
+surfaces: test_half_resolution_lighting_keeps_the_picture states what that adds.
 """
 import math
 
@@ -78,8 +83,9 @@ def test_half_resolution_lighting_keeps_the_picture(gl_ctx, make, over8, over24)
     exactly, and so are the colours at the sample pixels (even x and y counted from the bottom
     row, as GL counts); between them shadow edges and small features' creases are
     interpolated. Against the single pass at 480x270 (measured, December 2026): the 64-shape
-    lattice, whose shapes are 10-20 pixels across, 5.4% of hit pixels more than 8 levels apart
-    (2.3% more than 24; 1280x720: 1.8% and 0.7%); the overlapping shapes 1.7% (0.8%)."""
+    lattice, whose shapes are 10-20 pixels across, 5.8% of hit pixels more than 8 levels apart
+    (2.4% more than 24; at 1280x720 2.0% and 0.7%, against 0.5% and 0.15% with every pixel
+    lit); the overlapping shapes 1.7% (0.9%)."""
     scene = make()
     w, h = 480, 270
     full = Renderer(gl_ctx, deferred=True, lighting_scale=1).render(scene, w, h)
