@@ -296,6 +296,7 @@ class Renderer:
                     "u_light": g.light}
         values = self.uniform_values(scene, width, height, spheres)
         values["u_scale"] = scale
+        values["u_light_last"] = ((width - 1) // scale, (height - 1) // scale)
         unique = {id(p): p for p, _ in programs.values()}      # one per pass and shape type
         for prog in list(unique.values()) + [resolve, sky[0], light[0], depth[0]]:
             self.set_uniforms(prog, scene, width, height, values)

@@ -295,6 +295,7 @@ void main() {
 
 #ifdef PASS_RESOLVE
 uniform sampler2D u_light;
+uniform ivec2 u_light_last;     // the last sample inside this frame (the target may be larger)
 uniform vec3 u_light_col;
 uniform float u_ambient;
 uniform int u_original_look;
@@ -309,7 +310,7 @@ uniform int u_original_look;
 vec2 upsampledLight(ivec2 px, vec4 g) {
     ivec2 base = px / u_scale;
     ivec2 odd = px - base * u_scale;
-    ivec2 last = textureSize(u_light, 0) - 1;
+    ivec2 last = u_light_last;
     vec2 sum = vec2(0.0), likeliest = vec2(1.0);
     float weight = 0.0, best = -1e30;
     for (int k = 0; k < 4; k++) {

@@ -299,3 +299,16 @@ def test_the_deferred_records_are_the_single_pass_records():
     packed = deferred_codegen.pack_records(scene, boxes, spheres, 64)
     assert np.array_equal(packed[:len(scene.shapes)], codegen.pack_shapes(scene))
     assert not packed[len(scene.shapes):].any()
+
+
+def test_a_smaller_frame_after_a_larger_one_is_the_same_picture(gl_ctx):
+    """The G-buffer stays at the largest size drawn: a smaller frame must not read
+    the lighting samples a larger frame left beyond its edge."""
+    scene = lattice(2, spacing=2.5)
+    used = Renderer(gl_ctx, deferred=True, lighting_scale=2)
+    used.render(scene, 321, 201)
+    scene.camera = Camera(position=(0.5, 0.5, -3.5), target=(-1.25, -1.25, 1.25))   # shapes at the edges
+    small = used.render(scene, 160, 100)
+    fresh = Renderer(gl_ctx, deferred=True, lighting_scale=2).render(scene, 160, 100)
+    assert small.mask[:, -1].sum() > 10 and small.mask[0].sum() > 10
+    assert np.array_equal(small.colour, fresh.colour)
