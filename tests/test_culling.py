@@ -312,3 +312,13 @@ def test_a_smaller_frame_after_a_larger_one_is_the_same_picture(gl_ctx):
     fresh = Renderer(gl_ctx, deferred=True, lighting_scale=2).render(scene, 160, 100)
     assert small.mask[:, -1].sum() > 10 and small.mask[0].sum() > 10
     assert np.array_equal(small.colour, fresh.colour)
+
+
+def test_lighting_scale_is_one_or_two(gl_ctx, monkeypatch):
+    with pytest.raises(ValueError, match="lighting_scale"):
+        Renderer(gl_ctx, lighting_scale=3)
+    monkeypatch.setenv("SDFNET_LIGHTING_SCALE", "4")
+    with pytest.raises(ValueError, match="SDFNET_LIGHTING_SCALE"):
+        Renderer(gl_ctx)
+    monkeypatch.setenv("SDFNET_LIGHTING_SCALE", "1")
+    assert Renderer(gl_ctx).lighting_scale == 1
