@@ -4,8 +4,9 @@ The fit compares the soft silhouette and Lambert colour (``softrender``) with th
 target in the object window. Discrete choices get no gradient, so for shapes whose type or
 operation the CNN was unsure of its top-k alternatives are each fitted briefly and the one that
 explains the image best is kept (``choices``); then each shape whose removal costs less than
-``PRUNE_EPS`` is dropped and the rest fitted again. The best scene seen (by ``score``, no gradient) is
-returned, so the result is never worse than the start by that score.
+``prune_threshold`` (smaller for shapes the CNN is sure exist) is dropped and the rest fitted
+again. The best scene seen (by ``score``, no gradient) is returned, so the result is never
+worse than the start by that score.
 """
 from __future__ import annotations
 
@@ -24,6 +25,10 @@ from .softrender import render_soft, window_rays
 RES = 40
 STEPS = 24
 PRUNE_EPS = 0.01
+# "linear" (PRUNE_EPS x min(1, 2 (1 - existence))) ships: against "flat" (PRUNE_EPS) and "map"
+# (removal must improve the score for a shape more likely there than not) on 40 + 40 held-out
+# scenes it had the best vol IoU; "map" kept more shapes (shown count 0.58 vs 0.43) but fitted
+# worse (see docs/model_card.md)
 PRUNE_MODE = "linear"
 COLOUR_WEIGHT = 0.5
 # One view cannot tell size from distance: a silhouette fit alone may drift along the view ray
@@ -34,7 +39,8 @@ POSITION_PRIOR = 0.0
 # What the fit does instead: scaling the whole scene about the camera centre leaves its image
 # unchanged (perspective, directional light), so the fit has no say along that direction and
 # drifts. After every step the scene is scaled back so the mean camera distance of its shapes'
-# centroids stays the CNN's (a learned prior; the image says nothing about it).
+# centroids stays the CNN's (a learned prior; the image says nothing about it). On 40 + 40
+# held-out scenes at 2 s: vol IoU 0.500 -> 0.520 (1 shape), 0.431 -> 0.445 (2-4 with ops).
 PIN_DEPTH = True
 
 
