@@ -186,9 +186,15 @@ def chart(results: dict, path) -> None:
     fig, axes = plt.subplots(1, max(1, len(names)), figsize=(6.5 * max(1, len(names)), 4.6), squeeze=False)
     markers = {"CNN": "o", "CNN + refine": "s", "optimise from scratch": "^", "NeRF": "D"}
     for ax, name in zip(axes[0], names):
+        ceiling = results[name].get("ground truth at the CNN's depth", {}).get("vol_iou")
+        if ceiling is not None and math.isfinite(ceiling):
+            ax.axhline(ceiling, ls="--", lw=1, color="grey")
+            ax.annotate("vol IoU of the ground truth at the CNN's depth (same image)",
+                        (0.01, ceiling), xycoords=("axes fraction", "data"), fontsize=7,
+                        xytext=(0, 3), textcoords="offset points", color="grey")
         for method, s in results[name].items():
             if not math.isfinite(s.get("time_median", math.nan)):
-                continue            # the depth ceiling has no time: it is in the table only
+                continue            # the depth ceiling has no time: drawn as the line above
             family = next((f for f in markers if method.startswith(f)), "CNN")
             if family == "CNN" and method != "CNN":
                 family = "CNN + refine" if "refine" in method else family
