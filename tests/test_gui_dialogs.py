@@ -17,42 +17,49 @@ ROOT = Path(__file__).resolve().parents[1]
 MODULE = Path(__file__).resolve()
 
 
-def _window(title, timeout=20.0):
-    """Waits (in frames, so the editor keeps drawing) for an X window named ``title``."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        found = subprocess.run(["xdotool", "search", "--name", title], capture_output=True,
-                               text=True, timeout=10)
-        ids = found.stdout.split()
-        if ids:
-            return ids[0]
-        yield
-        time.sleep(0.05)
-    raise AssertionError(f"no native dialog titled {title!r} appeared")
+def _visible_window(title):
+    found = subprocess.run(["xdotool", "search", "--onlyvisible", "--name", title],
+                           capture_output=True, text=True, timeout=10)
+    ids = found.stdout.split()
+    return ids[0] if ids else None
 
 
 def _xdotool(*args):
     subprocess.run(["xdotool", *args], check=True, timeout=10)
 
 
-def _type_into(wid, text, select_all):
-    """Focus the dialog, put ``text`` in its location/name field and press Return."""
+def _send(wid, keys):
+    """Focus the dialog and press/type ``keys`` (("key", ...) or ("type", text) steps)."""
     _xdotool("windowfocus", wid)       # no --sync: without a window manager it can wait forever
     time.sleep(0.3)
-    _xdotool("key", "--window", wid, select_all)
-    time.sleep(0.3)
-    _xdotool("type", "--delay", "5", text)
-    time.sleep(0.2)
-    _xdotool("key", "Return")
+    for kind, arg in keys:
+        if kind == "key":
+            _xdotool("key", "--window", wid, arg)
+        else:
+            _xdotool("type", "--delay", "5", arg)
+        time.sleep(0.25)
 
 
-def _until(cond, app, limit=400):
-    for _ in range(limit):
+def _answer(app, title, keys, done, r, step, limit_s=45.0, retry_s=5.0):
+    """Answers the native dialog ``title`` like a user, until ``done()``; a GTK dialog that was
+    mapped but not yet ready drops keys, so the keys are sent again every ``retry_s``.
+    Frames keep coming meanwhile (the editor polls the dialog each frame)."""
+    start = time.monotonic()
+    sent_at = None
+    while time.monotonic() - start < limit_s:
         app.dialogs.poll()
-        if cond():
+        if done():
+            r[step] = round(time.monotonic() - start, 2)
             return True
+        if sent_at is None or time.monotonic() - sent_at > retry_s:
+            wid = _visible_window(title)
+            if wid:
+                _send(wid, keys)
+                sent_at = time.monotonic()
+                r[step + "_tries"] = r.get(step + "_tries", 0) + 1
         yield
         time.sleep(0.02)
+    r[step] = None
     return False
 
 
@@ -62,36 +69,37 @@ def scenario_native_dialogs(app, out):
     app.dialogs.native = True
     yield from frames(3)
     target = str(ROOT / "examples" / "bottle.csv")
-    r["before"] = len(st.scene.shapes)
+    try:
+        yield from key(io, imgui.Key.o, ctrl=True)
+        r["opened"] = yield from _answer(
+            app, "Open scene", [("key", "ctrl+l"), ("key", "ctrl+a"), ("type", target),
+                                ("key", "Return")],
+            lambda: st.path is not None and str(st.path) == target, r, "open_s")
+        r["shapes_opened"] = len(st.scene.shapes)
+        save(out, r)
 
-    yield from key(io, imgui.Key.o, ctrl=True)
-    wid = yield from _window("Open scene")
-    _type_into(wid, target, "ctrl+l")
-    r["opened"] = yield from _until(lambda: st.path is not None and str(st.path) == target, app)
-    r["shapes_opened"] = len(st.scene.shapes)
+        saved = str(Path(out) / "saved_natively.csv")
+        yield from key(io, imgui.Key.s, ctrl=True, shift=True)
+        r["saved"] = yield from _answer(
+            app, "Save scene as", [("key", "ctrl+a"), ("type", saved), ("key", "Return")],
+            lambda: Path(saved).exists(), r, "save_s")
+        r["path_after_save"] = str(st.path)
+        save(out, r)
 
-    saved = str(Path(out) / "saved_natively.csv")
-    yield from key(io, imgui.Key.s, ctrl=True, shift=True)
-    wid = yield from _window("Save scene as")
-    _type_into(wid, saved, "ctrl+a")
-    r["saved"] = yield from _until(lambda: Path(saved).exists(), app)
-    r["path_after_save"] = str(st.path)
-
-    # cancelling a dialog changes nothing and leaves no pending dialog behind
-    yield from key(io, imgui.Key.o, ctrl=True)
-    wid = yield from _window("Open scene")
-    _xdotool("windowfocus", wid)
-    time.sleep(0.3)
-    _xdotool("key", "--window", wid, "Escape")
-    r["cancel_settled"] = yield from _until(lambda: app.dialogs._pending is None, app)
-    r["path_after_cancel"] = str(st.path)
-    save(out, r)
+        # cancelling a dialog changes nothing and leaves no pending dialog behind
+        yield from key(io, imgui.Key.o, ctrl=True)
+        r["cancel_settled"] = yield from _answer(
+            app, "Open scene", [("key", "Escape")], lambda: app.dialogs._pending is None,
+            r, "cancel_s")
+        r["path_after_cancel"] = str(st.path)
+    finally:
+        save(out, r)
 
 
 def test_native_dialogs_open_save_cancel(display, tmp_path):
     for tool in ("zenity", "xdotool"):
         assert shutil.which(tool), f"{tool} missing: run scripts/setup.sh (Debian package {tool})"
-    r, out = run_scenario("scenario_native_dialogs", display, tmp_path, module=MODULE, timeout=120)
+    r, out = run_scenario("scenario_native_dialogs", display, tmp_path, module=MODULE, timeout=200)
     bottle = csvio.read_scene(ROOT / "examples" / "bottle.csv")
     assert r["opened"], r
     assert r["shapes_opened"] == len(bottle.shapes) == 3
