@@ -5,6 +5,7 @@ The other GUI tests inject answers so that no dialog shows; this one proves the 
 (Ctrl+O opens a scene, Ctrl+Shift+S saves it elsewhere, Escape cancels and changes nothing).
 scripts/setup.sh installs zenity and xdotool (Debian packages).
 """
+import os
 import shutil
 import subprocess
 import time
@@ -66,6 +67,8 @@ def _answer(app, title, keys, done, r, step, limit_s=45.0, retry_s=5.0):
 def scenario_native_dialogs(app, out):
     from imgui_bundle import imgui
     io, st, r = imgui.get_io(), app.state, {}
+    # GTK would first look for an accessibility bus over D-Bus, which Xvfb sessions lack
+    os.environ["NO_AT_BRIDGE"] = "1"
     app.dialogs.native = True
     yield from frames(3)
     target = str(ROOT / "examples" / "bottle.csv")
