@@ -55,9 +55,13 @@ def _answer(app, title, keys, done, r, step, limit_s=45.0, retry_s=5.0):
         if sent_at is None or time.monotonic() - sent_at > retry_s:
             wid = _visible_window(title)
             if wid:
-                _send(wid, keys)
                 sent_at = time.monotonic()
                 r[step + "_tries"] = r.get(step + "_tries", 0) + 1
+                try:
+                    _send(wid, keys)
+                except subprocess.CalledProcessError as e:
+                    # a window still being mapped or unmapped answers BadWindow/BadMatch
+                    r.setdefault(step + "_x_errors", []).append(str(e)[-200:])
         yield
         time.sleep(0.02)
     r[step] = None
