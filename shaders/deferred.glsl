@@ -26,12 +26,7 @@
 // occlude, never run: each outline is drawn at that nearest depth, tested against the
 // G-buffer's depth with the sky at 0 (the early depth test rejects them before the shader).
 
-uniform vec3 u_cam_pos;
-uniform vec3 u_cam_fwd;
-uniform vec3 u_cam_right;
-uniform vec3 u_cam_up;
-uniform float u_tan_half_fov;
-uniform vec2 u_resolution;
+#include "camera.glsl"
 uniform vec3 u_light_dir;
 uniform float u_hit_eps;
 uniform float u_max_dist;
@@ -51,10 +46,7 @@ ivec2 gbufferPixel() { return ivec2(gl_FragCoord.xy) * u_scale; }
 
 // the view ray through the centre of full-resolution pixel px
 vec3 rayAt(ivec2 px) {
-    vec2 ndc = (vec2(px) + 0.5) / u_resolution * 2.0 - 1.0;
-    float aspect = u_resolution.x / u_resolution.y;
-    return normalize(u_cam_fwd + ndc.x * u_tan_half_fov * aspect * u_cam_right
-                     + ndc.y * u_tan_half_fov * u_cam_up);
+    return viewRay((vec2(px) + 0.5) / u_resolution * 2.0 - 1.0);
 }
 
 vec3 pixelRay() {

@@ -9,12 +9,7 @@
 // Here every distance of a pixel is taken at the single mapD call site of one loop that walks
 // through the phases below; the code of the scene exists once (plus once in mapDC).
 
-uniform vec3 u_cam_pos;
-uniform vec3 u_cam_fwd;
-uniform vec3 u_cam_right;
-uniform vec3 u_cam_up;
-uniform float u_tan_half_fov;
-uniform vec2 u_resolution;
+#include "camera.glsl"
 uniform vec3 u_light_dir;       // the way the light travels
 uniform vec3 u_light_col;
 uniform float u_ambient;
@@ -50,10 +45,7 @@ vec3 sky(vec2 uv) {
 }
 
 void main() {
-    vec2 ndc = v_uv * 2.0 - 1.0;
-    float aspect = u_resolution.x / u_resolution.y;
-    vec3 rd = normalize(u_cam_fwd + ndc.x * u_tan_half_fov * aspect * u_cam_right
-                        + ndc.y * u_tan_half_fov * u_cam_up);
+    vec3 rd = viewRay(v_uv * 2.0 - 1.0);
     vec3 ro = u_cam_pos;
     vec3 tl = -normalize(u_light_dir);
     bool shade_extra = u_original_look == 0;
