@@ -12,9 +12,8 @@ import time
 from pathlib import Path
 
 from sdfcore import csvio
-from test_gui_editor import display, frames, key, run_scenario, save  # noqa: F401
+from test_gui_editor import ROOT, display, frames, key, run_scenario, save  # noqa: F401
 
-ROOT = Path(__file__).resolve().parents[1]
 MODULE = Path(__file__).resolve()
 
 
