@@ -22,8 +22,8 @@ def state_dir() -> Path:
     return path
 
 
-def load(path, image=None) -> Scene:
-    return load_document(path, image)[0]
+def load(path) -> Scene:
+    return load_document(path)[0]
 
 
 def load_document(path, image=None) -> tuple[Scene, list[str]]:
@@ -35,7 +35,7 @@ def load_document(path, image=None) -> tuple[Scene, list[str]]:
     if not scenes:
         raise SceneError(f"{path} holds no shapes")
     names = list(scenes)
-    scene = csvio.read_scene(path, image) if image is not None else scenes[names[0]]
+    scene = csvio.pick(scenes, image, path)
     return scene.validate(), names
 
 

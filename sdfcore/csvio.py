@@ -153,16 +153,20 @@ def read_scenes(path, legacy_subtract: bool = False) -> dict[str, Scene]:
 
 def read_scene(path, image: str | int | None = None, legacy_subtract: bool = False) -> Scene:
     """One image's scene: by filename, by position, or the only/first one when `image` is None."""
-    scenes = read_scenes(path, legacy_subtract)
+    return pick(read_scenes(path, legacy_subtract), image, path)
+
+
+def pick(scenes: dict[str, Scene], image: str | int | None, source) -> Scene:
+    """`image` of `scenes` (read from `source`), as ``read_scene`` selects it."""
     if image is None:
         return next(iter(scenes.values()))
     if isinstance(image, int) or (isinstance(image, str) and image.isdigit() and image not in scenes):
         k = int(image)
         if not 0 <= k < len(scenes):
-            raise SceneError(f"{path} holds {len(scenes)} image(s); index {k} is out of range")
+            raise SceneError(f"{source} holds {len(scenes)} image(s); index {k} is out of range")
         return list(scenes.values())[k]
     if image not in scenes:
-        raise SceneError(f"{path} has no image '{image}'; it has {', '.join(list(scenes)[:5])}"
+        raise SceneError(f"{source} has no image '{image}'; it has {', '.join(list(scenes)[:5])}"
                          + (" ..." if len(scenes) > 5 else ""))
     return scenes[image]
 
