@@ -16,15 +16,13 @@ from .metrics import GRID, _bounds
 
 
 def centroid_distance(scene) -> float:
-    from ..scene import euler_matrix
-    from .encoding import centroid_offset
-    cam = np.asarray(scene.camera.position, float)
+    from .encoding import mean_centroid_distance
     shapes = scene.visible_shapes()
     if not shapes:
         return float("nan")
-    c = [np.asarray(s.position, float) - centroid_offset(s.index, s.dims, euler_matrix(s.rotation))
-         for s in shapes]
-    return float(np.mean(np.linalg.norm(np.asarray(c) - cam, axis=1)))
+    return mean_centroid_distance([s.index for s in shapes], [s.position for s in shapes],
+                                  [s.rotation for s in shapes], [s.dims for s in shapes],
+                                  scene.camera.position)
 
 
 def depth_ratio(pred, gt) -> float:

@@ -152,6 +152,14 @@ def centroid_offset(index: int, dims, r: np.ndarray) -> np.ndarray:
     return r @ np.asarray(p.gen_center(list(dims)), float)
 
 
+def mean_centroid_distance(indices, positions, rotations, dims, camera_pos) -> float:
+    """Mean distance from `camera_pos` of the centroids of primitives given per shape by index,
+    origin, Euler rotation (degrees) and dims."""
+    c = [np.asarray(p, float) - centroid_offset(i, d, euler_matrix(r))
+         for i, p, r, d in zip(indices, positions, rotations, dims)]
+    return float(np.mean(np.linalg.norm(np.asarray(c) - np.asarray(camera_pos, float), axis=1)))
+
+
 def shape_target(shape: Shape, order: float, types: tuple[int, ...],
                  centroid: bool = False) -> dict:
     """One ground-truth shape as plain arrays (type -1 when the model cannot name it).

@@ -111,12 +111,9 @@ def _clamp_dims(st: SceneTensors) -> None:
 
 def centroid_depth(st: SceneTensors, camera_pos) -> float:
     """Mean distance of the shapes' centroids from the camera."""
-    from ..scene import euler_matrix
-    from .encoding import centroid_offset
+    from .encoding import mean_centroid_distance
     pos, rot, dims = (t.detach().numpy().astype(float) for t in (st.position, st.rotation, st.dims))
-    cents = [pos[i] - centroid_offset(index, dims[i], euler_matrix(rot[i]))
-             for i, index in enumerate(st.index)]
-    return float(np.mean(np.linalg.norm(np.asarray(cents) - np.asarray(camera_pos, float), axis=1)))
+    return mean_centroid_distance(st.index, pos, rot, dims, camera_pos)
 
 
 def _length_mask(st: SceneTensors) -> torch.Tensor:
