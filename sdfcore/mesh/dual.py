@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..jobs import check
+from . import mc_table as mc
 from .band import Band
 from .field import SceneField
 
@@ -22,7 +23,6 @@ _REFINE_STEPS = 3
 
 def _edges(band: Band):
     """Unique cut voxel edges: (start sample (E, 3) global, axis (E,), v0, v1)."""
-    from . import mc_table as mc
     vals = band.values[band.corners]
     inside = vals < 0
     cut = inside[:, mc.EDGE_LO] != inside[:, mc.EDGE_HI]
@@ -64,45 +64,6 @@ _RING = {0: [(0, 0, 0), (0, -1, 0), (0, -1, -1), (0, 0, -1)],
          2: [(0, 0, 0), (-1, 0, 0), (-1, -1, 0), (0, -1, 0)]}
 
 
-# A voxel's corner c sits at (c & 1, c >> 1 & 1, c >> 2 & 1); its edge 4a + u + 2v runs along
-# axis a from the corner whose other two coordinates (in axis order) are (u, v).
-def _edge_id(axis: int, lo) -> int:
-    u, v = (lo[i] for i in range(3) if i != axis)
-    return 4 * axis + u + 2 * v
-
-
-def _corner_id(xyz) -> int:
-    return int(xyz[0]) + 2 * int(xyz[1]) + 4 * int(xyz[2])
-
-
-def _faces():
-    """Per face: 4 corners in a cycle and the 4 edges between consecutive ones."""
-    out = []
-    for axis in range(3):
-        p, q = (i for i in range(3) if i != axis)
-        for side in (0, 1):
-            corners = []
-            for a, b in ((0, 0), (1, 0), (1, 1), (0, 1)):
-                c = [0, 0, 0]
-                c[axis], c[p], c[q] = side, a, b
-                corners.append(c)
-            edges = []
-            for k in range(4):
-                c0, c1 = np.array(corners[k]), np.array(corners[(k + 1) % 4])
-                along = int(np.flatnonzero(c0 != c1)[0])
-                edges.append(_edge_id(along, np.minimum(c0, c1)))
-            out.append(([_corner_id(c) for c in corners], edges))
-    return out
-
-
-_FACES = _faces()
-_CORNERS = np.array([(c & 1, c >> 1 & 1, c >> 2 & 1) for c in range(8)])
-_EDGE_ENDS = np.array([[_corner_id(lo), _corner_id(lo + np.eye(3, dtype=int)[a])]
-                       for a in range(3)
-                       for lo in [np.insert(np.array([u, v]), a, 0)
-                                  for v in (0, 1) for u in (0, 1)]])
-
-
 def _components(corner_values: np.ndarray) -> np.ndarray:
     """(V, 12) label per voxel edge: cut edges on one sheet of surface share a label.
 
@@ -111,11 +72,11 @@ def _components(corner_values: np.ndarray) -> np.ndarray:
     which both voxels sharing the face compute from the same four values, so they agree.
     """
     inside = corner_values < 0
-    cut = inside[:, _EDGE_ENDS[:, 0]] != inside[:, _EDGE_ENDS[:, 1]]
+    cut = inside[:, mc.EDGE_LO] != inside[:, mc.EDGE_HI]
     big = np.int64(99)
     labels = np.where(cut, np.arange(12), big)
     pairs = []                                   # (edge i, edge j, mask)
-    for corners, edges in _FACES:
+    for corners, edges in mc.FACES:
         v = corner_values[:, corners]
         c = cut[:, edges]
         n = c.sum(1)
@@ -183,7 +144,7 @@ def dual_contour_band(field: SceneField, band: Band, progress=None, cancel=None)
     for ax in range(3):
         sel = axis == ax
         for k, off in enumerate(_RING[ax]):
-            local_edge[sel, k] = _edge_id(ax, -np.array(off))
+            local_edge[sel, k] = mc.edge_id(ax, -np.array(off))
     sheet = labels[voxel_of, local_edge]
     vertex_keys, vertex_of = np.unique(voxel_of * 16 + sheet, return_inverse=True)
     vertex_of = vertex_of.reshape(-1, 4)

@@ -37,7 +37,7 @@ def _corner(xyz) -> int:
     return int(xyz[0]) + 2 * int(xyz[1]) + 4 * int(xyz[2])
 
 
-def _edge(axis: int, lo) -> int:
+def edge_id(axis: int, lo) -> int:
     u, v = (int(lo[i]) for i in range(3) if i != axis)
     return 4 * axis + u + 2 * v
 
@@ -52,7 +52,7 @@ for _a in range(3):
             _lo = [0, 0, 0]
             _lo[[i for i in range(3) if i != _a][0]] = _u
             _lo[[i for i in range(3) if i != _a][1]] = _v
-            _e = _edge(_a, _lo)
+            _e = edge_id(_a, _lo)
             _hi = list(_lo)
             _hi[_a] = 1
             EDGE_LO[_e], EDGE_HI[_e], EDGE_AXIS[_e] = _corner(_lo), _corner(_hi), _a
@@ -80,7 +80,7 @@ def _faces():
             for k in range(4):
                 c0, c1 = ring[k], ring[(k + 1) % 4]
                 along = int(np.flatnonzero(c0 != c1)[0])
-                edges.append(_edge(along, np.minimum(c0, c1)))
+                edges.append(edge_id(along, np.minimum(c0, c1)))
             out.append(([_corner(c) for c in ring], edges))
     return out
 
