@@ -11,7 +11,7 @@
 // primary pass keeps the nearest through the depth test; its hit test, under-relaxation and
 // bisection are raymarch.glsl's. Shadow and occlusion passes read the G-buffer and fold each
 // shape in with MIN blending (a hard union's distance is the minimum of its shapes').
-// sdfcore/codegen.py puts `#define PASS_...`, the shape's distance function and a one-shape
+// sdfcore/deferred_codegen.py puts `#define PASS_...`, the shape's distance function and a one-shape
 // mapD (the shape u_shapes[u_index], with u_shapes and u_index) before this file; PASS_RESOLVE
 // and PASS_SKY need none. The sky pass fills the band and the resolve pass shades only the
 // screen tiles some shape's rectangle touches: llvmpipe would run the shading for sky pixels too.
@@ -27,6 +27,7 @@
 // G-buffer's depth with the sky at 0 (the early depth test rejects them before the shader).
 
 #include "camera.glsl"
+#include "march.glsl"
 uniform vec3 u_light_dir;
 uniform float u_hit_eps;
 uniform float u_max_dist;
@@ -66,16 +67,6 @@ vec3 octDecode(vec2 e) {
     float t = max(-n.z, 0.0);
     n.xy += vec2(n.x >= 0.0 ? -t : t, n.y >= 0.0 ? -t : t);
     return normalize(n);
-}
-
-// (entry, exit) of the ray on a sphere; exit < entry when it misses
-vec2 sphereSpan(vec3 ro, vec3 rd, vec4 s) {
-    vec3 oc = ro - s.xyz;
-    float b = dot(oc, rd);
-    float disc = b * b - (dot(oc, oc) - s.w * s.w);
-    if (disc < 0.0) return vec2(1.0, -1.0);
-    float r = sqrt(disc);
-    return vec2(-b - r, -b + r);
 }
 
 #if defined(PASS_PRIMARY) || defined(PASS_SHADOW) || defined(PASS_AO)   // one shape's passes
@@ -145,11 +136,10 @@ void main() {
     if (!hit) discard;
     vec3 p = ro + rd * t;
     float h = 5e-4 * max(1.0, t);
-    // raymarch.glsl's four tetrahedral taps, written as it writes them
+    // raymarch.glsl's four tetrahedral taps
     vec3 nsum = vec3(0.0);
     for (int k = 0; k < 4; k++) {
-        vec3 tap = vec3(((k + 1) & 2) == 0 ? 1.0 : -1.0, (k & 2) == 0 ? -1.0 : 1.0,
-                        (k == 1 || k == 3) ? 1.0 : -1.0);
+        vec3 tap = normalTap(k);
         nsum += tap * mapD(p + tap * h);
     }
     gl_FragDepth = t / u_max_dist;
@@ -213,16 +203,13 @@ void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
     vec4 g = texelFetch(u_gdata, gbufferPixel(), 0);
     if (g.y < 0.0) { f_light = vec4(pack2(vec2(1.0)), 0.0, -1.0, 0.0); return; }
-    float sha = smoothstep(0.0, 1.0, clamp(texelFetch(u_shadow, px, 0).r, 0.0, 1.0));
+    float sha = shadowLight(texelFetch(u_shadow, px, 0).r);
     vec4 a0 = texelFetch(u_ao0, px, 0);
     float a1 = texelFetch(u_ao1, px, 0).r;
     float occ = 0.0, sca = 1.0;
-    for (int k = 0; k < 5; k++) {
-        float d = k == 0 ? a0.x : k == 1 ? a0.y : k == 2 ? a0.z : k == 3 ? a0.w : a1;
-        occ += (0.02 + 0.15 * float(k) - d) * sca;
-        sca *= 0.85;
-    }
-    vec2 light = vec2(u_shadows != 0 ? sha : 1.0, u_ao != 0 ? clamp(1.0 - 1.5 * occ, 0.0, 1.0) : 1.0);
+    for (int k = 0; k < AO_TAPS; k++)
+        occlusionStep(k == 0 ? a0.x : k == 1 ? a0.y : k == 2 ? a0.z : k == 3 ? a0.w : a1, k, occ, sca);
+    vec2 light = vec2(u_shadows != 0 ? sha : 1.0, u_ao != 0 ? occlusionLight(occ) : 1.0);
     f_light = vec4(pack2(light), g.x, g.y, pack2(g.zw * 0.5 + 0.5));
 }
 #endif
@@ -263,25 +250,23 @@ void main() {
     vec4 b = shapeSphere();
     // farther away the shape is farther than every tap's own surface: it cannot be the minimum
     if (length(p - b.xyz) > b.w + AO_REACH) discard;
-    float d[5];
-    for (int k = 0; k < 5; k++)     // raymarch.glsl's taps, written as it writes them
-        d[k] = mapD(p + n * (0.02 + 0.15 * float(k)));
+    float d[AO_TAPS];
+    for (int k = 0; k < AO_TAPS; k++)       // raymarch.glsl's taps
+        d[k] = mapD(p + n * occlusionTapHeight(k));
     f_ao0 = vec4(d[0], d[1], d[2], d[3]);
     f_ao1 = vec4(d[4], 0.0, 0.0, 0.0);
 }
 #endif
 
 #if defined(PASS_RESOLVE) || defined(PASS_SKY)
-uniform vec3 u_sky_bottom;
-uniform vec3 u_sky_top;
 layout(location = 0) out vec4 f_colour;
 layout(location = 1) out vec4 f_data;
+#include "sky.glsl"
 #endif
 
 #ifdef PASS_SKY
 void main() {
-    f_colour = vec4(mix(u_sky_bottom, u_sky_top, gl_FragCoord.y / u_resolution.y), 1.0);
-    f_data = vec4(0.0, -1.0, 0.0, 0.0);
+    writeSky(gl_FragCoord.y / u_resolution.y);
 }
 #endif
 
@@ -329,13 +314,8 @@ vec2 upsampledLight(ivec2 px, vec4 g) {
 // raymarch.glsl's shading (the same lighting.glsl), from the G-buffer
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
-    vec2 uv = gl_FragCoord.xy / u_resolution;
     vec4 g = texelFetch(u_gdata, px, 0);
-    if (g.y < 0.0) {
-        f_colour = vec4(mix(u_sky_bottom, u_sky_top, uv.y), 1.0);
-        f_data = vec4(0.0, -1.0, 0.0, 0.0);
-        return;
-    }
+    if (g.y < 0.0) { writeSky(gl_FragCoord.y / u_resolution.y); return; }
     vec3 rd = pixelRay();
     vec3 n = octDecode(g.zw);
     vec3 albedo = u_shapes[int(g.y)].col.rgb;

@@ -20,15 +20,15 @@ uniform float u_step_scale;     // < 1 under-relaxes for scenes with bound dista
 uniform int u_shadows;
 uniform int u_ao;
 uniform int u_original_look;
-uniform vec3 u_sky_bottom;
-uniform vec3 u_sky_top;
 uniform vec4 u_bound;           // a sphere (centre, radius) holding every surface; radius <= 0: none
-#include "lighting.glsl"
-#include "shadow.glsl"
 
 in vec2 v_uv;
 layout(location = 0) out vec4 f_colour;
 layout(location = 1) out vec4 f_data;    // (ray distance, shape id, hit, view depth)
+#include "sky.glsl"
+#include "lighting.glsl"
+#include "shadow.glsl"
+#include "march.glsl"
 
 const int MARCH = 0;
 const int BISECT = 1;      // a step landed inside (only where a distance is not a true bound)
@@ -38,11 +38,6 @@ const int OCCLUSION = 4;   // five taps along the normal
 const int DONE = 5;
 const int BISECT_STEPS = 12;
 const int SHADOW_STEPS = 64;
-const int AO_TAPS = 5;
-
-vec3 sky(vec2 uv) {
-    return mix(u_sky_bottom, u_sky_top, uv.y);
-}
 
 void main() {
     vec3 rd = viewRay(v_uv * 2.0 - 1.0);
@@ -64,28 +59,21 @@ void main() {
     // it: most pixels of a typical view are sky that would otherwise march out to u_max_dist.
     float t_far = u_max_dist;
     if (u_bound.w > 0.0) {
-        vec3 oc = ro - u_bound.xyz;
-        float b = dot(oc, rd);
-        float disc = b * b - (dot(oc, oc) - u_bound.w * u_bound.w);
-        if (disc < 0.0 || -b + sqrt(disc) < 0.0) {
-            f_colour = vec4(sky(v_uv), 1.0);
-            f_data = vec4(0.0, -1.0, 0.0, 0.0);
-            return;
-        }
-        t = max(0.0, -b - sqrt(disc));
-        t_far = min(t_far, -b + sqrt(disc));
+        vec2 span = sphereSpan(ro, rd, u_bound);
+        if (span.y < 0.0) { writeSky(v_uv.y); return; }     // a miss, or the sphere behind
+        t = max(0.0, span.x);
+        t_far = min(t_far, span.y);
     }
 
     for (int it = 0; it < budget; it++) {
         // the point this iteration samples, by phase
-        vec3 tap = vec3(((k + 1) & 2) == 0 ? 1.0 : -1.0, (k & 2) == 0 ? -1.0 : 1.0,
-                        (k == 1 || k == 3) ? 1.0 : -1.0);
+        vec3 tap = normalTap(k);
         vec3 q;
         if (phase == MARCH) q = ro + rd * t;
         else if (phase == BISECT) q = ro + rd * (0.5 * (lo + hi));
         else if (phase == NORMAL) q = p + tap * h;
         else if (phase == SHADOW) q = p + n * 2e-3 + tl * st;
-        else q = p + n * (0.02 + 0.15 * float(k));
+        else q = p + n * occlusionTapHeight(k);
 
         float d = mapD(q);
 
@@ -120,9 +108,7 @@ void main() {
             }
             if (k >= SHADOW_STEPS || st > shadow_far) next = u_ao != 0 ? OCCLUSION : DONE;
         } else if (phase == OCCLUSION) {
-            float hh = 0.02 + 0.15 * float(k);
-            occ += (hh - d) * sca;
-            sca *= 0.85;
+            occlusionStep(d, k, occ, sca);
             if (++k == AO_TAPS) next = DONE;
         }
         if (next != phase) {
@@ -134,11 +120,7 @@ void main() {
         if (phase == DONE) break;
     }
 
-    if (!hit) {
-        f_colour = vec4(sky(v_uv), 1.0);
-        f_data = vec4(0.0, -1.0, 0.0, 0.0);
-        return;
-    }
+    if (!hit) { writeSky(v_uv.y); return; }
     float id;
     vec3 albedo = mapDC(p, id).yzw;
     float lambert = max(dot(n, tl), 0.0);
@@ -146,8 +128,8 @@ void main() {
     if (!shade_extra) {
         col = albedo * lambert;
     } else {
-        sha = u_shadows != 0 ? smoothstep(0.0, 1.0, clamp(sha, 0.0, 1.0)) : 1.0;
-        float ao = u_ao != 0 ? clamp(1.0 - 1.5 * occ, 0.0, 1.0) : 1.0;
+        sha = u_shadows != 0 ? shadowLight(sha) : 1.0;
+        float ao = u_ao != 0 ? occlusionLight(occ) : 1.0;
         col = litColour(albedo, n, rd, tl, lambert, sha, ao);
     }
     f_colour = vec4(clamp(col, 0.0, 1.0), 1.0);
