@@ -54,6 +54,19 @@ def _ranked(probs, current: int, k: int, min_prob: float) -> list[int]:
     return [i for i in order if i != current][:max(0, k - 1)]
 
 
+def _choice(j: int, kind: str, probs, current: int, labels, unsure: float, top_k: int,
+            min_prob: float, dims_n: tuple = ()) -> Choice | None:
+    """Choice `kind` of shape j when its current option (`probs` over `labels`) is unsure and
+    has alternatives; else None."""
+    if not probs[current] < unsure:      # (a NaN probability is not unsure)
+        return None
+    alts = _ranked(probs, current, top_k, min_prob)
+    if not alts:
+        return None
+    return Choice(j, kind, float(probs[current]), [labels[i] for i in alts],
+                  [float(probs[i]) for i in alts], dims_n)
+
+
 def discrete_choices(scene, shape_info, types, unsure: float = UNSURE, top_k: int = TOP_K,
                      min_prob: float = MIN_PROB) -> list[Choice]:
     """The unsure choices of `scene` (shape_info aligned with its shapes), least sure first."""
@@ -64,19 +77,9 @@ def discrete_choices(scene, shape_info, types, unsure: float = UNSURE, top_k: in
     for j, (shape, info) in enumerate(zip(scene.shapes, shape_info)):
         tp = np.asarray(info.get("type_probs", ()), float)
         if len(tp) == len(types) and shape.index in types:
-            cur = types.index(shape.index)
-            if tp[cur] < unsure:
-                alts = _ranked(tp, cur, top_k, min_prob)
-                if alts:
-                    out.append(Choice(j, "type", float(tp[cur]), [types[i] for i in alts],
-                                      [float(tp[i]) for i in alts],
-                                      tuple(info.get("dims_n") or [0.5] * 12)))
+            out.append(_choice(j, "type", tp, types.index(shape.index), types, unsure, top_k,
+                               min_prob, tuple(info.get("dims_n") or [0.5] * 12)))
         op_p = np.asarray(info.get("op_probs", ()), float)
         if j > 0 and len(op_p) == len(OPS) and shape.op in OPS:
-            cur = OPS.index(shape.op)
-            if op_p[cur] < unsure:
-                alts = _ranked(op_p, cur, top_k, min_prob)
-                if alts:
-                    out.append(Choice(j, "op", float(op_p[cur]), [OPS[i] for i in alts],
-                                      [float(op_p[i]) for i in alts]))
-    return sorted(out, key=lambda c: c.prob)
+            out.append(_choice(j, "op", op_p, OPS.index(shape.op), OPS, unsure, top_k, min_prob))
+    return sorted((c for c in out if c is not None), key=lambda c: c.prob)
