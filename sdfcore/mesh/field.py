@@ -81,7 +81,6 @@ class SceneField:
         self.shape_evals = 0                  # shapes evaluated, summed over culled evaluations
         self._subsets = {}
         self.full_fold = tuple((i, int(op)) for i, op in enumerate(self.ops))
-        self.centre_evals = 0                 # single-shape evaluations spent on culling
         # shapes whose own distance is exact (culling by their value at a box's centre)
         self._exact = [i for i, s in enumerate(self.shapes) if s.primitive.kind == "exact"]
         self.workers = int(workers) if workers else min(2, os.cpu_count() or 1)
@@ -299,7 +298,6 @@ class SceneField:
         if self._exact and self.slack < float(np.max(half + reach)):
             sides = self.shape_sides((box_lo + box_hi) / 2, half + reach + self.slack)
             state = np.where(state == 0, sides, state)
-            self.centre_evals += len(box_lo) * len(self._exact)
         keys, group_of_box = np.unique(state, axis=0, return_inverse=True)
         folds = [self.reduced_fold(k) for k in keys]
         folds = [self.full_fold if f is None else f for f in folds]
@@ -345,9 +343,5 @@ def _ungroup(values, order):
 class Plan:
     """Boxes grouped by the reduced fold that is exact inside them."""
 
-    def __init__(self, group_of_box: np.ndarray, folds: list[list[int]]):
+    def __init__(self, group_of_box: np.ndarray, folds: list[tuple[tuple[int, int], ...]]):
         self.group_of_box, self.folds = group_of_box, folds
-
-    def mean_shapes(self) -> float:
-        counts = np.array([len(f) for f in self.folds], float)
-        return float(counts[self.group_of_box].mean()) if len(self.group_of_box) else 0.0
