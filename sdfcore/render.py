@@ -171,7 +171,7 @@ class Renderer:
         return self._fbos[key]
 
     @staticmethod
-    def _upload_shapes(ctx, prog, scene: Scene):
+    def _upload_shapes(ctx, prog, scene: Scene, spheres=None):
         if "u_group_sphere" in prog:
             spheres, ks = codegen.pack_groups(scene)
             prog["u_group_sphere"].write(spheres.tobytes())
@@ -179,7 +179,7 @@ class Renderer:
                 prog["u_group_k"].write(ks.tobytes())
         if "Shapes" not in prog:
             return None
-        ubo = ctx.buffer(codegen.pack_shapes(scene).tobytes())
+        ubo = ctx.buffer(codegen.pack_shapes(scene, spheres).tobytes())
         prog["Shapes"].binding = 0
         ubo.bind_to_uniform_block(0)
         return ubo
@@ -227,8 +227,9 @@ class Renderer:
                 failed = str(e)
         prog, scene = self.program_for(scene)
         self.error = failed or self.error     # after a failed compile: the last good scene
-        self.set_uniforms(prog, scene, width, height)
-        ubo = self._upload_shapes(self.ctx, prog, scene)
+        spheres = codegen.shape_spheres(scene)      # once: for the bound and for the records
+        self.set_uniforms(prog, scene, width, height, self.uniform_values(scene, width, height, spheres))
+        ubo = self._upload_shapes(self.ctx, prog, scene, spheres)
         fbo.use()
         fbo.viewport = (0, 0, width, height)
         self.vao_for(prog).render(vertices=3)
