@@ -31,44 +31,40 @@ def _safe_k(k: Tensor) -> Tensor:
 
 
 def opUnion(acc: Tensor, d: Tensor, k: Tensor):
+    hard_d, hard_t = torch.minimum(acc, d), (d < acc).to(d.dtype)
     if _plainly_hard(k):
-        acc, d = torch.broadcast_tensors(acc, d)
-        return torch.minimum(acc, d), (d < acc).to(d.dtype)
+        return hard_d, hard_t
     acc, d, k = torch.broadcast_tensors(acc, d, k)
     ks = _safe_k(k)
     h = clamp(0.5 + 0.5 * (acc - d) / ks, 0.0, 1.0)
-    hard_t = (d < acc).to(d.dtype)
-    return _hard_or_smooth(torch.minimum(acc, d), hard_t, mix(acc, d, h) - ks * h * (1.0 - h), h, k)
+    return _hard_or_smooth(hard_d, hard_t, mix(acc, d, h) - ks * h * (1.0 - h), h, k)
 
 
 def opIntersect(acc: Tensor, d: Tensor, k: Tensor):
+    hard_d, hard_t = torch.maximum(acc, d), (d > acc).to(d.dtype)
     if _plainly_hard(k):
-        acc, d = torch.broadcast_tensors(acc, d)
-        return torch.maximum(acc, d), (d > acc).to(d.dtype)
+        return hard_d, hard_t
     acc, d, k = torch.broadcast_tensors(acc, d, k)
     ks = _safe_k(k)
     h = clamp(0.5 + 0.5 * (d - acc) / ks, 0.0, 1.0)
-    hard_t = (d > acc).to(d.dtype)
-    return _hard_or_smooth(torch.maximum(acc, d), hard_t, mix(acc, d, h) + ks * h * (1.0 - h), h, k)
+    return _hard_or_smooth(hard_d, hard_t, mix(acc, d, h) + ks * h * (1.0 - h), h, k)
 
 
 def opSubtract(acc: Tensor, d: Tensor, k: Tensor):
+    hard_d, hard_t = torch.maximum(acc, -d), (-d > acc).to(d.dtype)
     if _plainly_hard(k):
-        acc, d = torch.broadcast_tensors(acc, d)
-        return torch.maximum(acc, -d), (-d > acc).to(d.dtype)
+        return hard_d, hard_t
     acc, d, k = torch.broadcast_tensors(acc, d, k)
     ks = _safe_k(k)
     h = clamp(0.5 + 0.5 * (-d - acc) / ks, 0.0, 1.0)
-    hard_t = (-d > acc).to(d.dtype)
-    return _hard_or_smooth(torch.maximum(acc, -d), hard_t, mix(acc, -d, h) + ks * h * (1.0 - h), h, k)
+    return _hard_or_smooth(hard_d, hard_t, mix(acc, -d, h) + ks * h * (1.0 - h), h, k)
 
 
 def opSubtractReversed(acc: Tensor, d: Tensor, k: Tensor):
+    hard_d, hard_t = torch.maximum(-acc, d), (d > -acc).to(d.dtype)
     if _plainly_hard(k):
-        acc, d = torch.broadcast_tensors(acc, d)
-        return torch.maximum(-acc, d), (d > -acc).to(d.dtype)
+        return hard_d, hard_t
     acc, d, k = torch.broadcast_tensors(acc, d, k)
     ks = _safe_k(k)
     h = clamp(0.5 + 0.5 * (d + acc) / ks, 0.0, 1.0)
-    hard_t = (d > -acc).to(d.dtype)
-    return _hard_or_smooth(torch.maximum(-acc, d), hard_t, mix(-acc, d, h) + ks * h * (1.0 - h), h, k)
+    return _hard_or_smooth(hard_d, hard_t, mix(-acc, d, h) + ks * h * (1.0 - h), h, k)
