@@ -62,11 +62,14 @@ def _train(args) -> int:
 def tidy(scene):
     """The prediction as a person would write it: 4 decimals, degrees 3 (the dataset's rounding;
     it moves no surface by more than 5e-5 units), no -0 and no 1e-9 blend factors."""
-    def r(values, nd):
-        return tuple(0.0 if round(float(v), nd) == 0 else round(float(v), nd) for v in values)
-    shapes = [s.copy(position=r(s.position, 4), rotation=r(s.rotation, 3), dims=r(s.dims, 4),
-                     hsv=r(s.hsv, 4), blend=r((s.blend,), 4)[0]) for s in scene.shapes]
     from dataclasses import replace
+
+    from ..dataset.sampling import _r
+
+    def r(values, nd=4):
+        return tuple(_r(v, nd) for v in values)
+    shapes = [s.copy(position=r(s.position), rotation=r(s.rotation, 3), dims=r(s.dims),
+                     hsv=r(s.hsv), blend=_r(s.blend)) for s in scene.shapes]
     return replace(scene, shapes=shapes)
 
 
