@@ -173,8 +173,8 @@ class Renderer:
     @staticmethod
     def _upload_shapes(ctx, prog, scene: Scene, spheres=None):
         if "u_group_sphere" in prog:
-            spheres, ks = codegen.pack_groups(scene)
-            prog["u_group_sphere"].write(spheres.tobytes())
+            group_spheres, ks = codegen.pack_groups(scene)
+            prog["u_group_sphere"].write(group_spheres.tobytes())
             if "u_group_k" in prog:
                 prog["u_group_k"].write(ks.tobytes())
         if "Shapes" not in prog:
