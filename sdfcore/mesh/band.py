@@ -195,6 +195,12 @@ def _lattice(table, n1, n2, x, y, z, rows):
 
 
 @njit(cache=True)
+def _voxel_corner(v, c):
+    """Index in a cell's 27 lattice samples (as `_lattice`) of corner c of its voxel v."""
+    return 9 * ((v >> 2 & 1) + (c & 1)) + 3 * ((v >> 1 & 1) + (c >> 1 & 1)) + (v & 1) + (c >> 2 & 1)
+
+
+@njit(cache=True)
 def _prune(need, corner, table, n1, n2, values, two_balls, one_ball):
     """(M,) uint8, bit v set where voxel v of cell m may hold surface (see the module doc);
     marks the eight corners of each such voxel in `need`."""
@@ -212,7 +218,7 @@ def _prune(need, corner, table, n1, n2, values, two_balls, one_ball):
                 continue
             out[i] |= np.uint8(1 << v)
             for c in range(8):
-                need[rows[9 * (vx + (c & 1)) + 3 * (vy + (c >> 1 & 1)) + vz + (c >> 2 & 1)]] = True
+                need[rows[_voxel_corner(v, c)]] = True
     return out
 
 
@@ -307,10 +313,9 @@ def _cases(corner, voxel_need, table, n1, n2, values):
             inside[q] = values[rows[q]] < 0
         for v in range(8):
             if voxel_need[i] >> v & 1:
-                base = 9 * (v >> 2 & 1) + 3 * (v >> 1 & 1) + (v & 1)
                 case = 0
                 for c in range(8):
-                    if inside[base + 9 * (c & 1) + 3 * (c >> 1 & 1) + (c >> 2 & 1)]:
+                    if inside[_voxel_corner(v, c)]:
                         case |= 1 << c
                 cases[i, v] = case
                 if case != 0 and case != 255:
@@ -335,8 +340,7 @@ def _surface_voxels(corner, order, voxel_need, table, n1, n2, cases, n, compact)
                 vx, vy, vz = v >> 2 & 1, v >> 1 & 1, v & 1
                 voxels[k, 0], voxels[k, 1], voxels[k, 2] = corner[i, 0] + vx, corner[i, 1] + vy, corner[i, 2] + vz
                 for c in range(8):
-                    out_rows[k, c] = compact[rows[9 * (vx + (c & 1)) + 3 * (vy + (c >> 1 & 1))
-                                                 + vz + (c >> 2 & 1)]]
+                    out_rows[k, c] = compact[rows[_voxel_corner(v, c)]]
                 case_out[k] = case
                 k += 1
     return voxels, out_rows, case_out
