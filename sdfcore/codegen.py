@@ -248,24 +248,32 @@ void main() {
 """)
 
 
-def pack_shapes(scene: Scene, spheres=None) -> np.ndarray:
-    """The uniform block's contents, float32 (n, 36), std140 order (`spheres`: shape_spheres)."""
+def pack_shapes(scene: Scene, spheres=None, capacity: int | None = None, transforms=None) -> np.ndarray:
+    """The uniform block's contents, float32 (capacity, by default max(n, 1), 36), std140
+    order, for the whole scene at once. `spheres`: shape_spheres; `transforms`: the visible
+    shapes' rotations (n, 3, 3) and positions (n, 3), where already computed
+    (deferred_codegen.local_boxes)."""
     shapes = scene.visible_shapes()
+    n = len(shapes)
     spheres = spheres or shape_spheres(scene)
-    data = np.zeros((max(len(shapes), 1), FLOATS_PER_SHAPE), np.float32)
-    for i, s in enumerate(shapes):
-        r = s.rotation_matrix()
-        inv = np.eye(4)
-        inv[:3, :3] = r.T
-        inv[:3, 3] = -r.T @ np.asarray(s.position, float)
-        centre, radius = spheres[i]
-        data[i, 0:16] = inv.T.ravel()          # GLSL matrices are column-major
-        data[i, 16:28] = s.dims
-        data[i, 28:31] = s.rgb
-        data[i, 31] = s.blend * BLEND_SCALE
-        data[i, 32:35] = centre
-        data[i, 35] = radius if math.isfinite(radius) else 1e30
-    return data
+    if transforms is None:
+        transforms = (np.array([s.rotation_matrix() for s in shapes], float).reshape(-1, 3, 3),
+                      np.array([s.position for s in shapes], float).reshape(-1, 3))
+    rot, pos = transforms
+    out = np.zeros((capacity or max(n, 1), FLOATS_PER_SHAPE), np.float32)
+    if not n:
+        return out
+    inv = np.zeros((n, 4, 4))
+    inv[:, :3, :3] = rot.transpose(0, 2, 1)
+    inv[:, :3, 3] = -np.einsum("nji,nj->ni", rot, pos)
+    inv[:, 3, 3] = 1.0
+    out[:n, 0:16] = inv.transpose(0, 2, 1).reshape(n, 16)      # GLSL matrices are column-major
+    out[:n, 16:28] = [s.dims for s in shapes]
+    out[:n, 28:31] = [s.rgb for s in shapes]
+    out[:n, 31] = [s.blend * BLEND_SCALE for s in shapes]
+    out[:n, 32:35] = [c for c, _ in spheres]
+    out[:n, 35] = [r if math.isfinite(r) else 1e30 for _, r in spheres]
+    return out
 
 
 def shape_spheres(scene: Scene) -> list[tuple[np.ndarray, float]]:

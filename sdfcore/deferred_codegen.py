@@ -14,9 +14,8 @@ import math
 import numpy as np
 
 from . import primitives as prims
-from .codegen import (FLOATS_PER_SHAPE, GLSL_VERSION, _slot, scene_bound, select, shader_text,
-                      shape_spheres, step_scale)
-from .scene import BLEND_SCALE, Op, Scene
+from .codegen import GLSL_VERSION, _slot, scene_bound, select, shader_text, shape_spheres, step_scale
+from .scene import Op, Scene
 
 IMPOSTOR_VERTEX = GLSL_VERSION + """
 uniform vec4 u_rect;   // normalised device coordinates (x0, y0, x1, y1)
@@ -156,26 +155,6 @@ def shape_geometry(scene: Scene):
     spheres = [(c if ok else p, float(r) if ok else math.inf)
                for c, r, p, ok in zip(centres, radii, pos, bounded)]
     return boxes, spheres
-
-
-def pack_records(scene: Scene, boxes, spheres, capacity: int) -> np.ndarray:
-    """codegen.pack_shapes's uniform block (float32 (capacity, 36), std140) from the boxes'
-    rotations and positions, for the whole scene at once."""
-    shapes = scene.visible_shapes()
-    n = len(shapes)
-    _, _, rot, pos = boxes
-    out = np.zeros((capacity, FLOATS_PER_SHAPE), np.float32)
-    inv = np.zeros((n, 4, 4))
-    inv[:, :3, :3] = rot.transpose(0, 2, 1)
-    inv[:, :3, 3] = -np.einsum("nji,nj->ni", rot, pos)
-    inv[:, 3, 3] = 1.0
-    out[:n, 0:16] = inv.transpose(0, 2, 1).reshape(n, 16)      # GLSL matrices are column-major
-    out[:n, 16:28] = [s.dims for s in shapes]
-    out[:n, 28:31] = [s.rgb for s in shapes]
-    out[:n, 31] = [s.blend * BLEND_SCALE for s in shapes]
-    out[:n, 32:35] = [c for c, _ in spheres]
-    out[:n, 35] = [r if math.isfinite(r) else 1e30 for _, r in spheres]
-    return out
 
 
 def box_corners(lo: np.ndarray, hi: np.ndarray, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:

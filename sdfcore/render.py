@@ -322,7 +322,7 @@ class Renderer:
         if bands is None:                   # nothing of a shape inside the caller's scissor
             return
         work, low_size, low_band = bands
-        ubo = ctx.buffer(deferred_codegen.pack_records(scene, boxes, spheres, capacity).tobytes())
+        ubo = ctx.buffer(codegen.pack_shapes(scene, spheres, capacity, boxes[2:]).tobytes())
         ubo.bind_to_uniform_block(0)
         box_ubo = ctx.buffer(deferred_codegen.pack_boxes(scene, boxes, capacity).tobytes())
         box_ubo.bind_to_uniform_block(1)

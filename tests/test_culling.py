@@ -288,15 +288,15 @@ def test_a_sphere_off_screen_gets_an_empty_rectangle():
 
 
 def test_the_deferred_records_are_the_single_pass_records():
-    """shape_geometry and pack_records compute a whole scene at once what Shape and codegen
-    compute shape by shape: the same spheres and the same uniform block."""
+    """shape_geometry computes a whole scene at once what Shape computes shape by shape: the
+    same spheres, and from them and its boxes' transforms the same uniform block."""
     scene = overlapping()
     scene.shapes.append(Shape.of(8, position=(0, -2, 0)))              # an unbounded plane
     boxes, spheres = deferred_codegen.shape_geometry(scene)
     for (c, r), (c2, r2) in zip(spheres, codegen.shape_spheres(scene)):
         assert np.allclose(c, c2, atol=1e-12) and (r == r2 or abs(r - r2) < 1e-12)
     assert math.isinf(spheres[-1][1])
-    packed = deferred_codegen.pack_records(scene, boxes, spheres, 64)
+    packed = codegen.pack_shapes(scene, spheres, 64, boxes[2:])
     assert np.array_equal(packed[:len(scene.shapes)], codegen.pack_shapes(scene))
     assert not packed[len(scene.shapes):].any()
 
