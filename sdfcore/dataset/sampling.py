@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from .. import primitives as prims
-from ..scene import Camera, Light, Op, RenderSettings, Scene, Shape
+from ..scene import Camera, Light, Op, RenderSettings, Scene, Shape, euler_matrix
 from .options import DatasetOptions
 
 ORIGINAL_LIGHT = (0.5, -0.707, 0.5)
@@ -81,12 +81,21 @@ def sample_dims(p: prims.Primitive, u: np.ndarray) -> list[float]:
     return dims
 
 
+def centroid_offset(index: int, dims, r: np.ndarray) -> np.ndarray:
+    """World offset from a primitive's centroid to its origin, the primitive rotated by the
+    matrix r (the generator's ``gen_center``: a cone's or pyramid's origin sits at its tip or
+    base, up to 6 units from its middle)."""
+    p = prims.get(index)
+    if p.gen_center is None:
+        return np.zeros(3)
+    return r @ np.asarray(p.gen_center(list(dims)), float)
+
+
 def centred_position(p: prims.Primitive, dims, rotation, centre) -> tuple[float, float, float]:
     """Where to put the primitive's origin so its centroid lands on `centre` (paper 2, 3.1)."""
     pos = np.asarray(centre, float)
     if p.gen_center is not None:
-        from ..scene import euler_matrix
-        pos = pos + euler_matrix(rotation) @ np.asarray(p.gen_center(dims), float)
+        pos = pos + centroid_offset(p.index, dims, euler_matrix(rotation))
     return tuple(_r(v) for v in pos)
 
 

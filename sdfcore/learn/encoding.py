@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from .. import primitives as prims
+from ..dataset.sampling import centroid_offset
 from ..scene import Op, Shape, euler_matrix, rgb_to_hsv
 
 OPS = (Op.UNION, Op.INTERSECT, Op.SUBTRACT)
@@ -143,15 +144,6 @@ def denormalise_dims(index: int, n) -> tuple[float, ...]:
 
 
 # --- scene <-> targets ---------------------------------------------------------------------------
-def centroid_offset(index: int, dims, r: np.ndarray) -> np.ndarray:
-    """World offset from a primitive's centroid to its origin (the generator's ``gen_center``:
-    a cone's or pyramid's origin sits at its tip or base, up to 6 units from its middle)."""
-    p = prims.get(index)
-    if p.gen_center is None:
-        return np.zeros(3)
-    return r @ np.asarray(p.gen_center(list(dims)), float)
-
-
 def mean_centroid_distance(indices, positions, rotations, dims, camera_pos) -> float:
     """Mean distance from `camera_pos` of the centroids of primitives given per shape by index,
     origin, Euler rotation (degrees) and dims."""
