@@ -157,10 +157,10 @@ class SceneField:
         except Exception:
             pass
 
-    def attributes(self, points: np.ndarray, precise: bool = True, colour: bool = True, st=None):
+    def attributes(self, points: np.ndarray, precise: bool = True, colour: bool = True):
         """(distance (N,), colour (N, 3) in [0, 1] or None, gradient (N, 3)) by autograd."""
         torch = self.torch
-        st = st if st is not None else (self.st64 if precise else self.st)
+        st = self.st64 if precise else self.st
         dtype = torch.float64 if precise else self.dtype
         pts = torch.as_tensor(np.ascontiguousarray(points), dtype=dtype).reshape(-1, 3)
         n = len(pts)
