@@ -15,6 +15,7 @@ sharded, batched or resumed.
 """
 from __future__ import annotations
 
+import functools
 import math
 import weakref
 from dataclasses import dataclass, field
@@ -365,6 +366,7 @@ class AtlasBatch:
 # read-back waits holding the GIL. These two, called through ctypes (which releases the GIL),
 # start the work early and wait for it while Python threads run. Without them (no libOpenGL),
 # the read-back still waits, only less politely.
+@functools.cache
 def _gl_entry(name: str):
     import ctypes
     for lib in ("libOpenGL.so.0", "libGL.so.1"):
@@ -377,19 +379,12 @@ def _gl_entry(name: str):
     return lambda: None
 
 
-_GL: dict = {}
-
-
 def gl_flush() -> None:
-    if "flush" not in _GL:
-        _GL["flush"] = _gl_entry("glFlush")
-    _GL["flush"]()
+    _gl_entry("glFlush")()
 
 
 def gl_finish() -> None:
-    if "finish" not in _GL:
-        _GL["finish"] = _gl_entry("glFinish")
-    _GL["finish"]()
+    _gl_entry("glFinish")()
 
 
 def screen_rect(scene: Scene, width: int, height: int, pad: int = 2):
