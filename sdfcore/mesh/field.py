@@ -132,6 +132,10 @@ class SceneField:
                 d, _ = evaluate_tensors(st, pts[a:b], with_colour=False)
             out[a:b] = d.numpy()
 
+        self._map(one, tasks)
+
+    def _map(self, one, tasks) -> None:
+        """one(task) for each task, on the workers when there are several."""
         if self.workers > 1 and len(tasks) > 1:
             # torch drops the GIL inside each op, so chunks run on separate cores without the
             # intra-op thread pool (whose spinning stalls on a loaded machine, see torch_threads)
@@ -210,11 +214,7 @@ class SceneField:
             if c_out is not None:
                 c_out[a:b] = c.detach().clamp(0.0, 1.0).numpy()
 
-        if self.workers > 1 and len(tasks) > 1:
-            list(self._pool().map(one, tasks))
-        else:
-            for task in tasks:
-                one(task)
+        self._map(one, tasks)
 
     # --- culled evaluation ------------------------------------------------------------------
 
