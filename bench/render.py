@@ -32,7 +32,7 @@ os.environ.setdefault("MESA_SHADER_CACHE_DISABLE", "true")   # time compiles hon
 
 from sdfcore import codegen  # noqa: E402
 from sdfcore.render import Renderer, gl_context  # noqa: E402
-from sdfcore.scene import Camera, Op, Scene, Shape  # noqa: E402
+from sdfcore.scene import EMPTY, Camera, Op, Scene, Shape  # noqa: E402
 
 MAX_SHAPES = 64
 
@@ -120,9 +120,8 @@ def branching_source(scene: Scene, wrap: str, count: int | None = None) -> str:
     n = len(scene.visible_shapes())
     return (codegen.GLSL_VERSION + "precision highp float;\n"
             + codegen.select(codegen.used_functions(scene))
-            + "struct ShapeData { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; };\n"
-            f"layout(std140) uniform Shapes {{ ShapeData u_shapes[{n}]; }};\nuniform int u_flag;\n"
-            "float mapD(vec3 p) {\n    float acc = 1000.0; vec3 q; float d; vec2 r;\n"
+            + codegen.shapes_block(n) + "uniform int u_flag;\n"
+            "float mapD(vec3 p) {\n    float acc = %.1f; vec3 q; float d; vec2 r;\n" % EMPTY
             + "\n".join(bodies) + "\n    return acc;\n}\n"
             "in vec2 v_uv;\nout vec4 f_out;\nvoid main() {\n"
             "    vec3 p = vec3(v_uv * 12.0 - 6.0, -6.0);\n    float sum = 0.0;\n"

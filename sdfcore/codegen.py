@@ -103,6 +103,12 @@ def select(names: set[str]) -> str:
     return "\n\n".join(body for name, body in chunks if name in wanted) + "\n"
 
 
+def shapes_block(count: int) -> str:
+    """The Shapes uniform block's declaration: `count` records as pack_shapes packs them."""
+    return ("struct ShapeData { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; };\n"
+            f"layout(std140) uniform Shapes {{ ShapeData u_shapes[{count}]; }};\n")
+
+
 def _slot(i: int, slot_index: int) -> str:
     return f"u_shapes[{i}].dims[{slot_index // 4}].{_SWIZZLE[slot_index % 4]}"
 
@@ -149,8 +155,7 @@ def scene_map(scene: Scene, cull: bool = True) -> str:
     n = len(shapes)
     out = []
     if n:
-        out.append("struct ShapeData { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; };\n"
-                   f"layout(std140) uniform Shapes {{ ShapeData u_shapes[{n}]; }};\n")
+        out.append(shapes_block(n))
     groups = union_groups(scene) if cull else []
     if groups:
         out.append(f"uniform vec4 u_group_sphere[{len(groups)}];\n"

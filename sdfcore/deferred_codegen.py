@@ -14,7 +14,8 @@ import math
 import numpy as np
 
 from . import primitives as prims
-from .codegen import GLSL_VERSION, _slot, scene_bound, select, shader_text, shape_spheres, step_scale
+from .codegen import (GLSL_VERSION, _slot, scene_bound, select, shader_text, shape_spheres, shapes_block,
+                      step_scale)
 from .scene import Op, Scene
 
 IMPOSTOR_VERTEX = GLSL_VERSION + """
@@ -65,8 +66,7 @@ def deferred_capacity(n: int) -> int:
 def deferred_source(pass_name: str, index: int | None = None, capacity: int = 64) -> str:
     """Fragment source of one deferred pass: for shape type `index`, or the resolve pass."""
     head = GLSL_VERSION + "precision highp float;\n"
-    records = ("struct ShapeData { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; };\n"
-               f"layout(std140) uniform Shapes {{ ShapeData u_shapes[{capacity}]; }};\n")
+    records = shapes_block(capacity)
     if pass_name == "resolve":      # reads each pixel's colour from its shape's record
         return head + "#define PASS_RESOLVE\n" + records + shader_text("deferred.glsl")
     if pass_name in ("sky", "depth", "light"):
