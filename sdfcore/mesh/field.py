@@ -39,6 +39,11 @@ from ..scene import BLEND_SCALE, EMPTY, Op, Scene, SceneError
 CHUNK = 1 << 16        # points per evaluator call: small enough for the CPU caches
 
 
+def _chunks(st, a: int, b: int) -> list:
+    """Evaluator tasks (st, start, end) covering rows a:b, at most CHUNK rows each."""
+    return [(st, start, min(start + CHUNK, b)) for start in range(a, b, CHUNK)]
+
+
 @contextmanager
 def torch_threads(n: int | None):
     """Run torch with n intra-op threads, restoring the caller's setting afterwards.
@@ -97,8 +102,7 @@ class SceneField:
         pts = self.torch.as_tensor(np.ascontiguousarray(points), dtype=dtype).reshape(-1, 3)
         out = np.empty(len(pts), np.float64 if precise else np.float32)
         self.samples += len(pts)
-        self._evaluate(pts, out, [(st, start, min(start + CHUNK, len(pts)))
-                                  for start in range(0, len(pts), CHUNK)])
+        self._evaluate(pts, out, _chunks(st, 0, len(pts)))
         return out
 
     def distance_runs(self, points: np.ndarray, starts, folds) -> np.ndarray:
@@ -117,7 +121,7 @@ class SceneField:
                 out[a:b] = EMPTY
                 continue
             st = self.subset(fold)
-            tasks += [(st, start, min(start + CHUNK, b)) for start in range(a, b, CHUNK)]
+            tasks += _chunks(st, a, b)
         self._evaluate(pts, out, tasks)
         return out
 
@@ -169,7 +173,7 @@ class SceneField:
         pts = torch.as_tensor(np.ascontiguousarray(points), dtype=dtype).reshape(-1, 3)
         n = len(pts)
         d, c, g = np.empty(n), np.empty((n, 3)) if colour else None, np.empty((n, 3))
-        self._attributes(pts, d, c, g, [(st, a, min(a + CHUNK, n)) for a in range(0, n, CHUNK)])
+        self._attributes(pts, d, c, g, _chunks(st, 0, n))
         return d, c, g
 
     def attributes_planned(self, points: np.ndarray, plan: "Plan", origin, block: float, blocks):
@@ -189,8 +193,7 @@ class SceneField:
         tasks = []
         for g, kept in enumerate(plan.folds):
             st = self.subset(kept or self.full_fold)    # empty: cannot be next to a surface
-            tasks += [(st, a, min(a + CHUNK, starts[g + 1]))
-                      for a in range(starts[g], starts[g + 1], CHUNK)]
+            tasks += _chunks(st, starts[g], starts[g + 1])
         self._attributes(pts, None, colour, normal, tasks, unit=True)
         return _ungroup(colour, order), _ungroup(normal, order)
 
