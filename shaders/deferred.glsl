@@ -34,8 +34,6 @@ uniform float u_max_dist;
 uniform vec4 u_bound;           // the scene's bounding sphere (raymarch.glsl's u_bound)
 uniform int u_scale;            // G-buffer pixels per shadow/occlusion pixel along x and y: 1 or 2
 
-const int BISECT_STEPS = 12;
-const int SHADOW_STEPS = 64;
 const float AO_REACH = 0.67;    // the last occlusion tap is 0.62 along the normal
 
 // the G-buffer (full-resolution) pixel this fragment stands for

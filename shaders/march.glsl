@@ -2,6 +2,8 @@
 // same samples to the last bit: a ray's span on a sphere, the normal's four tetrahedral taps
 // and the five ambient-occlusion taps along the normal, and what those taps give.
 
+const int BISECT_STEPS = 12;   // halvings of the step that landed inside a surface
+
 // (entry, exit) of the ray on a sphere (centre, radius); exit < entry when it misses
 vec2 sphereSpan(vec3 ro, vec3 rd, vec4 s) {
     vec3 oc = ro - s.xyz;

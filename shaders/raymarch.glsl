@@ -36,8 +36,6 @@ const int NORMAL = 2;      // tetrahedral central differences: four taps, no axi
 const int SHADOW = 3;      // Inigo Quilez's improved soft shadow
 const int OCCLUSION = 4;   // five taps along the normal
 const int DONE = 5;
-const int BISECT_STEPS = 12;
-const int SHADOW_STEPS = 64;
 
 void main() {
     vec3 rd = viewRay(v_uv * 2.0 - 1.0);

@@ -1,6 +1,8 @@
 // Inigo Quilez's improved soft shadow, shared by raymarch.glsl and deferred.glsl (which declare
 // u_bound before including this file). A shadow ray from p toward the light (tl) marches at most
-// to where it leaves the scene's bounding sphere, and never beyond 40 units.
+// to where it leaves the scene's bounding sphere, never beyond 40 units nor SHADOW_STEPS steps.
+const int SHADOW_STEPS = 64;
+
 float shadowFar(vec3 p, vec3 tl) {
     if (u_bound.w <= 0.0) return 40.0;
     vec3 oc = p - u_bound.xyz;
