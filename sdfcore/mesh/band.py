@@ -56,11 +56,13 @@ class Band:
     def rows_of(self, voxels: np.ndarray) -> np.ndarray:
         """Rows of `voxels` (M, 3) in `self.voxels`, -1 for voxels the surface does not cross."""
         n = np.asarray(self.grid.cells, np.int64)
-        keys = (self.voxels[:, 0].astype(np.int64) * n[1] + self.voxels[:, 1]) * n[2] + self.voxels[:, 2]
+        stride = np.array([n[1] * n[2], n[2], 1])
+        keys = _linear(self.voxels.astype(np.int64), stride)
+        want = _linear(np.asarray(voxels, np.int64), stride)
         order = np.argsort(keys)
-        want = (voxels[:, 0].astype(np.int64) * n[1] + voxels[:, 1]) * n[2] + voxels[:, 2]
-        pos = np.clip(np.searchsorted(keys[order], want), 0, len(keys) - 1)
-        found = keys[order][pos] == want if len(keys) else np.zeros(len(want), bool)
+        sorted_keys = keys[order]
+        pos = np.clip(np.searchsorted(sorted_keys, want), 0, len(keys) - 1)
+        found = sorted_keys[pos] == want if len(keys) else np.zeros(len(want), bool)
         return np.where(found, order[pos], -1)
 
 
