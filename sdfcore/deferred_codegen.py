@@ -39,7 +39,7 @@ void main() { gl_Position = vec4(in_pos, 0.0, 1.0); }
 DEFERRED_PASSES = ("primary", "shadow", "ao")
 TILE = 32                       # pixels: the resolve pass shades the tiles shapes touch
 DEFERRED_MAX_SHAPES = 448       # 448 x 144 bytes fits the 64 KiB uniform block every driver has
-AO_REACH = 0.67                 # deferred.glsl: the last occlusion tap lies 0.62 along the normal
+AO_REACH = 0.67                 # march.glsl: the last occlusion tap lies 0.62 along the normal
 
 
 def deferred_eligible(scene: Scene, spheres=None) -> bool:
@@ -65,7 +65,7 @@ def deferred_capacity(n: int) -> int:
 
 def deferred_source(pass_name: str, index: int | None = None, capacity: int = 64) -> str:
     """Fragment source of one deferred pass: for shape type `index`, or the resolve pass."""
-    head = GLSL_VERSION + "precision highp float;\n"
+    head = GLSL_VERSION + "precision highp float;\n" + f"const float AO_REACH = {AO_REACH};\n"
     records = shapes_block(capacity)
     if pass_name == "resolve":      # reads each pixel's colour from its shape's record
         return head + "#define PASS_RESOLVE\n" + records + shader_text("deferred.glsl")

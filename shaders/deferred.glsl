@@ -11,9 +11,10 @@
 // primary pass keeps the nearest through the depth test; its hit test, under-relaxation and
 // bisection are raymarch.glsl's. Shadow and occlusion passes read the G-buffer and fold each
 // shape in with MIN blending (a hard union's distance is the minimum of its shapes').
-// sdfcore/deferred_codegen.py puts `#define PASS_...`, the shape's distance function and a one-shape
-// mapD (the shape u_shapes[u_index], with u_shapes and u_index) before this file; PASS_RESOLVE
-// and PASS_SKY need none. The sky pass fills the band and the resolve pass shades only the
+// sdfcore/deferred_codegen.py puts AO_REACH (how far from a shape its occlusion rectangles
+// reach), `#define PASS_...` and, for a shape's passes, its distance function and a one-shape
+// mapD (the shape u_shapes[u_index], with u_shapes and u_index) before this file; the resolve
+// pass gets the records alone. The sky pass fills the band and the resolve pass shades only the
 // screen tiles some shape's rectangle touches: llvmpipe would run the shading for sky pixels too.
 //
 // Shadows and occlusion vary slowly across a surface, so their passes may run at half
@@ -34,7 +35,6 @@ uniform float u_max_dist;
 uniform vec4 u_bound;           // the scene's bounding sphere (raymarch.glsl's u_bound)
 uniform int u_scale;            // G-buffer pixels per shadow/occlusion pixel along x and y: 1 or 2
 
-const float AO_REACH = 0.67;    // the last occlusion tap is 0.62 along the normal
 
 // the G-buffer (full-resolution) pixel this fragment stands for
 #if defined(PASS_PRIMARY) || defined(PASS_RESOLVE) || defined(PASS_SKY)
