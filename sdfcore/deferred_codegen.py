@@ -42,8 +42,14 @@ DEFERRED_MAX_SHAPES = 448       # 448 x 144 bytes fits the 64 KiB uniform block 
 AO_REACH = 0.67                 # march.glsl: the last occlusion tap lies 0.62 along the normal
 
 
-def deferred_eligible(scene: Scene, spheres=None) -> bool:
-    """A scene the deferred path draws exactly: bounded shapes folded by hard unions only.
+def deferred_eligible(scene: Scene) -> bool:
+    """A scene the deferred path draws exactly: bounded shapes folded by hard unions only."""
+    return deferred_geometry(scene) is not None
+
+
+def deferred_geometry(scene: Scene):
+    """shape_geometry(scene) for a scene the deferred path draws exactly, else None (and the
+    geometry not computed where the operations already rule the scene out).
 
     The first hit of a hard union is the nearest first hit of its shapes, and its distance the
     minimum of theirs, so each shape can be drawn on its own. Blends are uniforms (k = 0 is
@@ -52,10 +58,11 @@ def deferred_eligible(scene: Scene, spheres=None) -> bool:
     """
     shapes = scene.visible_shapes()
     if len(shapes) > DEFERRED_MAX_SHAPES:
-        return False                # (no shapes: the deferred sky pass alone, the cheapest frame)
+        return None                 # (no shapes: the deferred sky pass alone, the cheapest frame)
     if not all(s.op == Op.UNION and s.blend == 0 for s in shapes):
-        return False
-    return all(math.isfinite(r) for _, r in spheres or shape_spheres(scene))
+        return None
+    geometry = shape_geometry(scene)
+    return geometry if all(math.isfinite(r) for _, r in geometry[1]) else None
 
 
 def deferred_capacity(n: int) -> int:

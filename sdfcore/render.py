@@ -218,8 +218,9 @@ class Renderer:
         the single-pass shader. Both write the same two outputs (colour; distance, id, hit,
         depth) and honour the framebuffer's scissor (the editor's bands)."""
         failed = None
-        boxes, spheres = deferred_codegen.shape_geometry(scene) if self.deferred else (None, None)
-        if self.deferred and deferred_codegen.deferred_eligible(scene, spheres):
+        geometry = deferred_codegen.deferred_geometry(scene) if self.deferred else None
+        if geometry is not None:
+            boxes, spheres = geometry
             try:
                 self._draw_deferred(scene, fbo, width, height, spheres, boxes)
                 return scene
