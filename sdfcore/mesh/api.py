@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -34,12 +35,21 @@ def _sub(progress, a, b):
     return lambda f, msg="": progress(a + (b - a) * f, msg)
 
 
-def _cpu(times, stage):
-    """Process time of `stage`, since the previous stage ended."""
-    now = time.process_time()
-    cpu = times["cpu"]
-    cpu[stage] = now - cpu.get("last", cpu["start"])
-    cpu["last"] = now
+class _Stages:
+    """Wall time (``wall``, the report's time_s) and process time of all threads (``cpu``, its
+    cpu_s) of each stage, both taken over the same span."""
+
+    def __init__(self, startup: float):
+        self.wall = {"startup": startup}
+        self.cpu = {}
+        self.start = time.perf_counter()
+
+    @contextmanager
+    def stage(self, name: str):
+        t, c = time.perf_counter(), time.process_time()
+        yield
+        self.wall[name] = time.perf_counter() - t
+        self.cpu[name] = time.process_time() - c
 
 
 DECIMATION_TRIES = 4      # face orders tried when the quadric decimator leaves the mesh open
@@ -98,35 +108,29 @@ def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=Fa
         raise ValueError(f"triangle budget must be at least 4, got {triangles}")
     scene.validate()
     field = SceneField(scene, workers=workers)
-    times = {"startup": time.perf_counter() - t_import}
-    t_start = time.perf_counter()
-    times["cpu"] = {"start": time.process_time()}
+    stages = _Stages(startup=time.perf_counter() - t_import)
     try:
         return _build(field, scene, resolution, voxel, triangles, sharp, bounds, measure,
-                      progress, cancel, block, cull, threads, samples, t_start, times, prune)
+                      progress, cancel, block, cull, threads, samples, stages, prune)
     finally:
         field.close()
 
 
 def _build(field, scene, resolution, voxel, triangles, sharp, bounds, measure, progress, cancel,
-           block, cull, threads, samples, t_start, times, prune=True):
+           block, cull, threads, samples, stages, prune=True):
     grid = make_grid(scene, resolution=resolution, voxel=voxel, bounds=bounds, block=block)
     _stage(progress, cancel, 0.0, "narrow band")
     with torch_threads(threads):
-        t = time.perf_counter()
-        band = build_band(field, grid, _sub(progress, 0.0, 0.45), cancel, cull, prune)
-        times["band"] = time.perf_counter() - t
-        _cpu(times, "band")
+        with stages.stage("band"):
+            band = build_band(field, grid, _sub(progress, 0.0, 0.45), cancel, cull, prune)
         _stage(progress, cancel, 0.45, "dual contouring" if sharp else "marching cubes")
-        t = time.perf_counter()
-        if sharp:
-            from .dual import dual_contour_band
-            vertices, faces = dual_contour_band(field, band, _sub(progress, 0.45, 0.6), cancel)
-        else:
-            from .extract import marching_cubes_band
-            vertices, faces = marching_cubes_band(band, _sub(progress, 0.45, 0.6), cancel)
-        times["extract"] = time.perf_counter() - t
-        _cpu(times, "extract")
+        with stages.stage("extract"):
+            if sharp:
+                from .dual import dual_contour_band
+                vertices, faces = dual_contour_band(field, band, _sub(progress, 0.45, 0.6), cancel)
+            else:
+                from .extract import marching_cubes_band
+                vertices, faces = marching_cubes_band(band, _sub(progress, 0.45, 0.6), cancel)
         if len(faces) == 0:
             raise SceneError("the scene has no surface inside the bounds "
                              f"{np.round(grid.lo, 4).tolist()} - {np.round(grid.hi, 4).tolist()}")
@@ -138,53 +142,41 @@ def _build(field, scene, resolution, voxel, triangles, sharp, bounds, measure, p
         truth = None
         if measure:
             _stage(progress, cancel, 0.6, "true-surface samples")
-            t = time.perf_counter()
-            truth = quality.true_surface(field, band.voxels, grid, samples)
-            times["truth"] = time.perf_counter() - t
-            _cpu(times, "truth")
+            with stages.stage("truth"):
+                truth = quality.true_surface(field, band.voxels, grid, samples)
         if triangles is not None and len(faces) > int(triangles):
             before = None
             if measure:
                 _stage(progress, cancel, 0.65, "measuring before decimation")
-                before = quality.measure(field, vertices, faces, truth, grid.voxel, samples)
+                with stages.stage("quality_before"):
+                    before = quality.measure(field, vertices, faces, truth, grid.voxel, samples)
             _stage(progress, cancel, 0.7, f"decimating to {int(triangles)} triangles")
-            t = time.perf_counter()
             n_before = len(faces)
-            vertices, faces, tries = _decimate(vertices, faces, int(triangles))
-            times["decimate"] = time.perf_counter() - t
-            _cpu(times, "decimate")
+            with stages.stage("decimate"):
+                vertices, faces, tries = _decimate(vertices, faces, int(triangles))
             report["decimation"] = {"budget": int(triangles), "triangles_before": int(n_before),
                                     "tries": tries}
             if before:
                 report["decimation"]["before"] = before
         _stage(progress, cancel, 0.8, "colours and normals")
-        t = time.perf_counter()
-        colours, normals = field.attributes_planned(vertices, band.plan, grid.lo,
-                                                    grid.block * grid.voxel, grid.blocks)
-        mesh = to_trimesh(vertices, faces, normals, colours)
-        times["attributes"] = time.perf_counter() - t
-        _cpu(times, "attributes")
+        with stages.stage("attributes"):
+            colours, normals = field.attributes_planned(vertices, band.plan, grid.lo,
+                                                        grid.block * grid.voxel, grid.blocks)
+            mesh = to_trimesh(vertices, faces, normals, colours)
         report.update(vertices=int(len(vertices)), triangles=int(len(faces)))
         if measure:
-            t = time.perf_counter()
-            report.update(quality.topology(vertices, faces))
-            times["topology"] = time.perf_counter() - t
-            _cpu(times, "topology")
+            with stages.stage("topology"):
+                report.update(quality.topology(vertices, faces))
             _stage(progress, cancel, 0.85, "measuring against the SDF")
-            t = time.perf_counter()
-            report.update(quality.measure(field, vertices, faces, truth, grid.voxel, samples))
-            times["quality"] = time.perf_counter() - t
-            _cpu(times, "quality")
+            with stages.stage("quality"):
+                report.update(quality.measure(field, vertices, faces, truth, grid.voxel, samples))
             if "before" in report.get("decimation", {}):
                 b = report["decimation"]["before"]
                 report["decimation"]["cost_hausdorff"] = report["hausdorff"] - b["hausdorff"]
                 report["decimation"]["cost_chamfer_l1"] = report["chamfer_l1"] - b["chamfer_l1"]
-    times["total"] = time.perf_counter() - t_start
-    cpu = times.pop("cpu")
-    cpu.pop("start")
-    cpu.pop("last", None)
-    report["time_s"] = times
-    report["cpu_s"] = cpu            # process time per stage (all threads): on a shared machine
+    stages.wall["total"] = time.perf_counter() - stages.start
+    report["time_s"] = stages.wall
+    report["cpu_s"] = stages.cpu     # process time per stage, all threads: steadier than wall time on a shared machine
     return mesh, report
 
 
