@@ -42,7 +42,14 @@ type; exact count: predicted count = ground-truth count; exact shown count: pred
 the number of ground-truth shapes the input image shows (a shape owning >= 2% of the object's
 pixels in an 80x80 render of the input view; generated CSG scenes often hold shapes that leave
 no trace, e.g. a subtraction that misses); vol IoU: occupancy on a 32^3 grid over
-both scenes' bounds (torch evaluator); novel-view sil IoU: silhouettes from 3 other cameras
+both scenes' bounds (torch evaluator); vol IoU at true depth: the same with the prediction
+scaled about the camera so its shapes' mean centroid distance is the ground truth's (one image
+cannot tell size from distance: this takes out only that); depth error: |that factor - 1|,
+median. Two rows per refined stratum bound what one view allows: "ground truth at the CNN's
+depth" (the ground truth scaled by the CNN's own depth error: the same image) and "single-view
+ceiling" (the ground truth at the depth the generator's priors make most probable given its own
+image, `ambiguity.prior_scale`: a perfect fit with the best depth guess one view allows, so no
+single-view method can expect a higher vol IoU on this distribution); novel-view sil IoU: silhouettes from 3 other cameras
 (64x64); input-view sil IoU, PSNR and SSIM (Gaussian window sigma 1.5): the input view at
 128x128; Chamfer-L1: mean of both directions between marching-cubes surfaces of the same grid
 (world units; the scenes span ~4-8 units); time: wall seconds per image, batch 1, after warm-up.
@@ -57,10 +64,13 @@ def _nanmean(v):
 def _summary(rows: list[dict]) -> dict:
     times = [r["time"] for r in rows]
     out = {"n": len(rows), "time_median": float(np.median(times)), "time_p90": float(np.percentile(times, 90))}
-    for k in ("type_acc", "count_exact", "count_shown", "vol_iou", "chamfer_l1", "novel_iou",
+    for k in ("type_acc", "count_exact", "count_shown", "vol_iou", "vol_iou_true_depth",
+              "chamfer_l1", "novel_iou",
               "input_iou", "psnr", "ssim", "confidence", "low_confidence"):
         if any(k in r for r in rows):
             out[k] = _nanmean([r.get(k) for r in rows])
+    if any("depth_error" in r for r in rows):
+        out["depth_error_median"] = float(np.nanmedian([r.get("depth_error", math.nan) for r in rows]))
     if any("cnn_time" in r for r in rows):      # the forward alone: median, like the time
         out["cnn_time"] = float(np.nanmedian([r.get("cnn_time", math.nan) for r in rows]))
     return out
@@ -68,6 +78,7 @@ def _summary(rows: list[dict]) -> dict:
 
 def score_scenes(preds, gts, images, times, extra=None) -> list[dict]:
     """Per-scene metrics of predictions against ground truth (images are the inputs, uint8)."""
+    from .ambiguity import depth_ratio, true_depth_iou
     from .decode import iou, renders
     from .metrics import novel_view_iou, psnr, ssim, type_accuracy, volume_metrics
     n = len(preds)
@@ -85,6 +96,8 @@ def score_scenes(preds, gts, images, times, extra=None) -> list[dict]:
              "novel_iou": novel[i], "input_iou": iou(pm[i], gm[i]) if preds[i].shapes else 0.0,
              "psnr": psnr(pc[i], gc[i]), "ssim": ssim(pc[i], gc[i])}
         r.update(volume_metrics(preds[i], gts[i]))
+        r["vol_iou_true_depth"] = true_depth_iou(preds[i], gts[i])
+        r["depth_error"] = abs(depth_ratio(preds[i], gts[i]) - 1) if preds[i].shapes else math.nan
         if extra:
             r.update(extra[i])
         rows.append(r)
@@ -139,14 +152,31 @@ def run_scratch(stratum_data, budget, count, restarts=4):
     return preds, times
 
 
+CEILING_ROWS = ("ground truth at the CNN's depth",
+                "single-view ceiling (ground truth at the prior's depth)")
+
+
 def depth_ceiling(preds, gts) -> dict:
     """The ground truth scaled about the camera by the CNN's depth ratio, per scene: its image
     is the input image exactly, so this is what a perfect image fit at the CNN's depth gets."""
-    from .ambiguity import depth_ratio, scaled_iou
+    from .ambiguity import depth_ratio
     ratios = [depth_ratio(p, g) if p.shapes else float("nan") for p, g in zip(preds, gts)]
+    return _ceiling_row(gts, ratios)
+
+
+def single_view_ceiling(gts) -> dict:
+    """The ground truth at the depth the generator's priors make most probable for its own
+    image (``ambiguity.prior_scale``): a perfect image fit with the best depth guess one view
+    allows, so no single-view method can expect more vol IoU on this distribution."""
+    from .ambiguity import prior_scale
+    return _ceiling_row(gts, [prior_scale(g) for g in gts])
+
+
+def _ceiling_row(gts, ratios) -> dict:
+    from .ambiguity import scaled_iou
     ious = [scaled_iou(g, r) for g, r in zip(gts, ratios)]
     err = [abs(r - 1) for r in ratios if np.isfinite(r)]
-    return {"n": len(gts), "vol_iou": _nanmean(ious), "input_iou": 1.0,
+    return {"n": len(gts), "vol_iou": _nanmean(ious), "vol_iou_true_depth": 1.0, "input_iou": 1.0,
             "depth_error_median": float(np.median(err)) if err else math.nan,
             "time_median": math.nan, "time_p90": math.nan}
 
@@ -159,6 +189,7 @@ def _fmt(v, digits=3):
 
 COLUMNS = (("type_acc", "type acc"), ("count_exact", "exact count"),
            ("count_shown", "exact shown count"), ("vol_iou", "vol IoU"),
+           ("vol_iou_true_depth", "vol IoU at true depth"), ("depth_error_median", "depth error median"),
            ("novel_iou", "novel-view sil IoU"), ("input_iou", "input-view sil IoU"),
            ("chamfer_l1", "Chamfer-L1"), ("psnr", "PSNR dB"), ("ssim", "SSIM"),
            ("time_median", "time median s"), ("time_p90", "time p90 s"))
@@ -186,25 +217,31 @@ def chart(results: dict, path) -> None:
     fig, axes = plt.subplots(1, max(1, len(names)), figsize=(6.5 * max(1, len(names)), 4.6), squeeze=False)
     markers = {"CNN": "o", "CNN + refine": "s", "optimise from scratch": "^", "NeRF": "D"}
     for ax, name in zip(axes[0], names):
-        ceiling = results[name].get("ground truth at the CNN's depth", {}).get("vol_iou")
-        if ceiling is not None and math.isfinite(ceiling):
-            ax.axhline(ceiling, ls="--", lw=1, color="grey")
-            ax.annotate("vol IoU of the ground truth at the CNN's depth (same image)",
-                        (0.01, ceiling), xycoords=("axes fraction", "data"), fontsize=7,
-                        xytext=(0, 3), textcoords="offset points", color="grey")
+        for row, label, style in (
+                (CEILING_ROWS[0], "ground truth at the CNN's depth (same image)", "--"),
+                (CEILING_ROWS[1], "single-view ceiling: ground truth at the best depth one view allows", ":")):
+            ceiling = results[name].get(row, {}).get("vol_iou")
+            if ceiling is not None and math.isfinite(ceiling):
+                ax.axhline(ceiling, ls=style, lw=1, color="grey")
+                ax.annotate(f"{label}: vol IoU {ceiling:.2f}", (0.01, ceiling),
+                            xycoords=("axes fraction", "data"), fontsize=7, xytext=(0, 3),
+                            textcoords="offset points", color="grey")
         for method, s in results[name].items():
             if not math.isfinite(s.get("time_median", math.nan)):
                 continue            # the depth ceiling has no time: drawn as the line above
             family = next((f for f in markers if method.startswith(f)), "CNN")
             if family == "CNN" and method != "CNN":
                 family = "CNN + refine" if "refine" in method else family
-            for metric, fill in (("vol_iou", True), ("novel_iou", False)):
+            colour = "C%d" % list(markers).index(family)
+            for metric, fill in (("vol_iou", True), ("novel_iou", False), ("vol_iou_true_depth", None)):
                 if metric not in s or math.isnan(s[metric]):
                     continue
+                if fill is None:        # the same fit at the true depth: a small cross above
+                    ax.scatter(s["time_median"], s[metric], marker="x", s=30, c=colour)
+                    continue
                 ax.scatter(s["time_median"], s[metric], marker=markers[family], s=55,
-                           facecolors=None if fill else "none",
-                           edgecolors="C%d" % list(markers).index(family),
-                           c="C%d" % list(markers).index(family) if fill else None)
+                           facecolors=None if fill else "none", edgecolors=colour,
+                           c=colour if fill else None)
                 if fill:
                     ax.annotate(method, (s["time_median"], s[metric]), fontsize=7,
                                 xytext=(4, 4), textcoords="offset points")
@@ -212,8 +249,8 @@ def chart(results: dict, path) -> None:
         ax.set_xlabel("time per image, s (log; median, batch 1, 2-core CPU)")
         ax.set_ylabel("IoU")
         ax.set_ylim(0, 1)
-        ax.set_title(f"held-out {name}: filled = volumetric IoU, hollow = novel-view silhouette IoU",
-                     fontsize=9)
+        ax.set_title(f"held-out {name}: filled = vol IoU, x = vol IoU at the true depth,\n"
+                     "hollow = novel-view silhouette IoU", fontsize=9)
         ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     with atomic_path(path) as tmp:
@@ -246,11 +283,22 @@ def goals(results: dict) -> str:
         nerf_line = (f"best NeRF ({best}): novel-view IoU {_fmt(nerf[best]['novel_iou'])} in "
                      f"{nerf[best]['time_median']:.1f} s; CNN: {_fmt(cnn_novel)} in {cnn_time:.3f} s; "
                      f"NeRF runs the CNN matches or beats: {', '.join(better) or 'none'}")
+    def vol(stratum, value, method_key=None):
+        """The vol IoU, the same fit's at the true depth, and the stratum's single-view ceiling."""
+        true = (get(stratum, method_key, "vol_iou_true_depth") if method_key
+                else math.nan)
+        ceil = get(stratum, CEILING_ROWS[1], "vol_iou")
+        return (f"{_fmt(value)} (at the true depth {_fmt(true)}; single-view ceiling "
+                f"{_fmt(ceil)})")
+
+    one_type_ref, _ = refined("1 shape", "type_acc")
     rows = [
-        ("1 shape: type accuracy >= 0.95", _fmt(get("1 shape", "CNN", "type_acc"))),
-        ("1 shape: vol IoU >= 0.85 within 2 s", f"{_fmt(one_iou)} ({one_m}, median {_fmt(one_t, 2)} s)"),
-        ("2-4 with ops: vol IoU >= 0.70 from the CNN", _fmt(get("2-4 with ops", "CNN", "vol_iou"))),
-        ("2-4 with ops: vol IoU >= 0.85 refined", f"{_fmt(ops_iou)} ({ops_m})"),
+        ("1 shape: type accuracy >= 0.95",
+         f"{_fmt(get('1 shape', 'CNN', 'type_acc'))} (refined: {_fmt(one_type_ref)})"),
+        ("1 shape: vol IoU >= 0.85 within 2 s",
+         vol("1 shape", one_iou, one_m) + f", {one_m}, median {_fmt(one_t, 2)} s"),
+        ("2-4 with ops: vol IoU >= 0.70 from the CNN", vol("2-4 with ops", get("2-4 with ops", "CNN", "vol_iou"), "CNN")),
+        ("2-4 with ops: vol IoU >= 0.85 refined", vol("2-4 with ops", ops_iou, ops_m) + f", {ops_m}"),
         ("2-4 with ops: exact count >= 0.80",
          f"{_fmt(get('2-4 with ops', 'CNN', 'count_exact'))} (count of the shapes the image "
          f"shows: {_fmt(get('2-4 with ops', 'CNN', 'count_shown'))})"),
@@ -292,7 +340,8 @@ def run_accuracy_bench(per_stratum=60, strata=None, budgets=(0.5, 2.0), refine_s
         preds, times, extra = run_cnn(d, weights)
         res["CNN"] = _summary(score_scenes(preds, d["scenes"], d["images"], times, extra))
         if st.name in REFINE_STRATA:
-            res["ground truth at the CNN's depth"] = depth_ceiling(preds, d["scenes"])
+            res[CEILING_ROWS[0]] = depth_ceiling(preds, d["scenes"])
+            res[CEILING_ROWS[1]] = single_view_ceiling(d["scenes"])
         if st.name in REFINE_STRATA and refine_scenes > 0:
             sub = {k: v[:refine_scenes] for k, v in d.items()}
             res[f"CNN (same {refine_scenes} scenes)"] = _summary(score_scenes(
