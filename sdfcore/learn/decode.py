@@ -19,21 +19,26 @@ def dataset_look(scene: Scene) -> Scene:
 
 
 def decode_fields(fields: dict, types, b: int = 0, max_shapes: int | None = None,
-                  threshold: float = EXIST_THRESHOLD,
-                  centroid: bool = False) -> tuple[Scene, list[dict]]:
+                  threshold: float = EXIST_THRESHOLD, centroid: bool = False,
+                  hues=None) -> tuple[Scene, list[dict]]:
     """Image b's scene and, per kept shape, its probabilities (existence, type, op);
-    `centroid`: the position head predicts centroids (ModelConfig.pos_target)."""
+    `centroid`: the position head predicts centroids (ModelConfig.pos_target); `hues`: the
+    image's hue clusters (``hues.hue_clusters``), a lower bound on the shapes it shows: a
+    cluster no kept slot's colour explains adds the likeliest slot that does."""
     from .encoding import OPS, slot_to_shape
     ex = 1 / (1 + np.exp(-fields["exist"][b].detach().numpy()))
     type_p = fields["type"][b].detach().softmax(-1).numpy()
     op_p = fields["op"][b].detach().softmax(-1).numpy()
     pos = fields["pos"][b].detach().numpy()
-    keep = []
+    candidates = []          # slots by existence, without near-duplicates of likelier ones
     for k in np.argsort(-ex):
-        if ex[k] < threshold and keep:
-            break
-        if all(np.linalg.norm(pos[k] - pos[j]) >= NMS_DISTANCE for j in keep):
-            keep.append(int(k))
+        if all(np.linalg.norm(pos[k] - pos[j]) >= NMS_DISTANCE for j in candidates):
+            candidates.append(int(k))
+    keep = [k for k in candidates if ex[k] >= threshold] or candidates[:1]
+    if hues:
+        from .hues import colour_consistent, hue_degrees
+        keep = colour_consistent(keep, candidates, hue_degrees(fields["rgb"][b].detach().numpy()),
+                                 hues)
     if max_shapes is not None:
         keep = keep[:max(1, int(max_shapes))]
     order = fields["order"][b].detach().numpy()

@@ -40,10 +40,13 @@ def prepare(rgb: np.ndarray, alpha):
 
 
 def predict_image(image_path_or_array, *, refine_seconds: float = 0, max_shapes=None,
-                  progress=None, cancel=None, weights=None) -> tuple[Scene, dict]:
+                  progress=None, cancel=None, weights=None,
+                  hue_count: bool = True) -> tuple[Scene, dict]:
     """(Scene, info) with info: confidence 0..1, mask (the object mask used, HxW bool of the
     possibly downsampled image), low_confidence, message, shapes (per-shape probabilities),
-    silhouette (the prediction's mask in the same frame), timings, segmentation, refined."""
+    silhouette (the prediction's mask in the same frame), timings, segmentation, refined,
+    hue_clusters. `hue_count`: the image's hue clusters (``hues``) are a lower bound on the
+    shapes a flat-coloured object shows; fewer confident slots are topped up to it."""
     from ..jobs import check, no_progress
     from .image_input import ImageInputError, load_image
     progress = progress or no_progress
@@ -62,6 +65,10 @@ def predict_image(image_path_or_array, *, refine_seconds: float = 0, max_shapes=
     if isinstance(prep, str):
         return _fail(prep, mask=np.zeros(rgb.shape[:2], bool))
     crop, cmask, window, desc, mask, method = prep
+    clusters = []
+    if hue_count:
+        from .hues import hue_clusters
+        clusters = hue_clusters(rgb, mask)
     timings["prepare"] = time.perf_counter() - t0
     check(cancel)
     progress(0.2, "running the CNN")
@@ -77,7 +84,8 @@ def predict_image(image_path_or_array, *, refine_seconds: float = 0, max_shapes=
         x = torch.from_numpy(np.ascontiguousarray(crop)).permute(2, 0, 1)[None].float()
         fields = model.split(model(x, torch.from_numpy(desc)[None]))
     scene, shape_info = decode_fields(fields, model.cfg.types, 0, max_shapes,
-                                      centroid=model.cfg.pos_target == "centroid")
+                                      centroid=model.cfg.pos_target == "centroid",
+                                      hues=clusters)
     timings["cnn"] = time.perf_counter() - t1
     check(cancel)
     refined = False
@@ -116,4 +124,5 @@ def predict_image(image_path_or_array, *, refine_seconds: float = 0, max_shapes=
     return scene, {"confidence": confidence, "mask": mask, "low_confidence": low,
                    "message": message, "shapes": shape_info, "silhouette": sil,
                    "silhouette_iou": sil_iou, "timings": timings, "segmentation": method,
-                   "window": tuple(float(v) for v in window), "refined": refined}
+                   "window": tuple(float(v) for v in window), "refined": refined,
+                   "hue_clusters": len(clusters)}
