@@ -20,7 +20,7 @@ import torch.nn.functional as F
 from .. import primitives as prims
 from ..evaluate import SceneTensors
 from ..scene import Op, Scene
-from .softrender import render_soft, window_rays
+from .softrender import render_soft, window_angle, window_rays
 
 RES = 40
 STEPS = 24
@@ -31,6 +31,11 @@ PRUNE_EPS = 0.01
 # worse (see docs/model_card.md)
 PRUNE_MODE = "linear"
 COLOUR_WEIGHT = 0.5
+SOFT_WIDTH = 0.5        # pixels: the soft silhouette's edge width (logistic scale)
+DT_WEIGHT = 0.0         # per pixel of distance, for pixels on the wrong side of the edge
+COARSE_RES = 40         # the first COARSE_SHARE of a fit runs at this resolution
+COARSE_SHARE = 0.0
+LR_DECAY = 1.0          # cosine from lr to LR_DECAY x lr over a fit (1: constant)
 # One view cannot tell size from distance: a silhouette fit alone may drift along the view ray
 # (the bench saw volumetric IoU fall from 0.5 s to 2 s of fitting while the silhouette got
 # better). A pull towards the start's positions (weight per squared unit) was tried at 0.2 and
@@ -52,24 +57,46 @@ class Target:
         s = crop.shape[0]
         self.rgb = torch.tensor(framing.crop(crop, (0, 0, s), res).reshape(-1, 3))
         self.mask = torch.tensor(framing.crop(cmask[..., None], (0, 0, s), res).reshape(-1))
+        self.inside = self.mask > 0.5
         self.origins, self.dirs = window_rays(camera, frame_hw, window, res)
+        self.span = window_angle(camera, frame_hw, window)
         self.light = light_dir
         self.res = res
+        self._args = (crop, cmask, window, frame_hw, camera, light_dir)
+        self._coarse = None
+
+    def coarse(self) -> "Target":
+        """The same target at COARSE_RES (itself when that is not coarser)."""
+        if COARSE_RES >= self.res:
+            return self
+        if self._coarse is None or self._coarse.res != COARSE_RES:
+            self._coarse = Target(*self._args, res=COARSE_RES)
+        return self._coarse
+
+    def _render(self, st: SceneTensors):
+        return render_soft(st, self.origins, self.dirs, self.light, self.span, steps=STEPS,
+                           shade=self.inside)
 
     def loss(self, st: SceneTensors) -> tuple[torch.Tensor, float]:
         """(differentiable loss, score of the same render)."""
-        sil, col, hit = render_soft(st, self.origins, self.dirs, self.light, steps=STEPS)
-        l_sil = F.binary_cross_entropy(sil.clamp(1e-4, 1 - 1e-4), self.mask)
-        w = (self.mask > 0.5) & hit
-        l_col = (col[w] - self.rgb[w]).abs().mean() if w.any() else sil.sum() * 0
-        return l_sil + COLOUR_WEIGHT * l_col, self._score(sil.detach(), col.detach(), hit)
+        r = self._render(st)
+        # distances in pixels: one softness and one weight for near and far, small and big
+        x = r.m / (r.t.detach() * (self.span / self.res)).clamp(min=1e-4)
+        loss = F.binary_cross_entropy_with_logits(-x / SOFT_WIDTH, self.mask)
+        if DT_WEIGHT:
+            # beyond the soft edge BCE has no gradient: pull every wrong pixel by its distance
+            loss = loss + DT_WEIGHT * (self.mask * F.relu(x) + (1 - self.mask) * F.relu(-x)).mean()
+        w = self.inside & r.hit
+        if w.any():
+            loss = loss + COLOUR_WEIGHT * (r.colour[w] - self.rgb[w]).abs().mean()
+        return loss, self._score(r)
 
-    def _score(self, sil, col, hit) -> float:
-        pred, tgt = sil > 0.5, self.mask > 0.5
+    def _score(self, r) -> float:
+        pred, tgt = r.silhouette(), self.inside
         union = (pred | tgt).sum().item()
         iou = (pred & tgt).sum().item() / union if union else 1.0
-        w = tgt & hit
-        cerr = (col[w] - self.rgb[w]).abs().mean().item() if w.any() else 1.0
+        w = tgt & r.hit
+        cerr = (r.colour[w].detach() - self.rgb[w]).abs().mean().item() if w.any() else 1.0
         return (1.0 - iou) + COLOUR_WEIGHT * cerr
 
     def score(self, st: SceneTensors) -> float:
@@ -77,8 +104,7 @@ class Target:
         if not st.index:
             return 1.0 + COLOUR_WEIGHT
         with torch.no_grad():
-            sil, col, hit = render_soft(st, self.origins, self.dirs, self.light, steps=STEPS)
-        return self._score(sil, col, hit)
+            return self._score(self._render(st))
 
 
 def _tensors(scene: Scene) -> SceneTensors:
@@ -141,7 +167,9 @@ def _pin_depth(st: SceneTensors, camera_pos, depth: float, lengths: torch.Tensor
 def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: float = 0.03,
              pin_depth: bool | None = None):
     """Adam on position, rotation, dims, colour for `seconds`; (best scene, its score).
-    With `pin_depth` (default PIN_DEPTH) the scene's centroid depth stays the start's."""
+    With `pin_depth` (default PIN_DEPTH) the scene's centroid depth stays the start's.
+    The first COARSE_SHARE of the time fits against ``target.coarse()``; only scores at the
+    target's own resolution count for the best."""
     from ..jobs import check
     if not scene.shapes:
         return scene, target.score(_tensors(scene))
@@ -152,16 +180,25 @@ def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: floa
     depth = centroid_depth(st, cam) if pin else None
     opt = torch.optim.Adam([{"params": [st.position, st.dims, st.rgb], "lr": lr},
                             {"params": [st.rotation], "lr": lr * 60}])
-    best, best_score = scene, math.inf
-    end = time.perf_counter() + seconds
+    base = [g["lr"] for g in opt.param_groups]
+    t0 = time.perf_counter()
+    end = t0 + seconds
+    coarse = target.coarse() if COARSE_SHARE > 0 else target
+    coarse_end = t0 + COARSE_SHARE * seconds if coarse is not target else t0
+    best, best_score = scene, (target.score(st) if coarse is not target else math.inf)
     step_cost = 0.0
     start_pos = st.position.detach().clone()
     while True:
         check(cancel)
         t = time.perf_counter()
+        if LR_DECAY != 1.0:
+            f = min(1.0, (t - t0) / seconds) if seconds > 0 else 1.0
+            for g, b in zip(opt.param_groups, base):
+                g["lr"] = b * (LR_DECAY + (1 - LR_DECAY) * 0.5 * (1 + math.cos(math.pi * f)))
         opt.zero_grad()
-        loss, score = target.loss(st)          # the score of the parameters before this step
-        if score < best_score:
+        tg = coarse if t < coarse_end else target
+        loss, score = tg.loss(st)          # the score of the parameters before this step
+        if tg is target and score < best_score:
             best, best_score = _scene_of(st, scene), score
         # stop when the next step would overrun the budget (steps cost ~ a forward + backward)
         if time.perf_counter() + 2 * step_cost >= end or not torch.isfinite(loss):
@@ -175,7 +212,8 @@ def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: floa
         if pin:
             _pin_depth(st, cam, depth, lengths)
         _clamp_dims(st)
-        step_cost = time.perf_counter() - t if step_cost == 0 else 0.7 * step_cost + 0.3 * (time.perf_counter() - t)
+        dt = time.perf_counter() - t
+        step_cost = dt if step_cost == 0 else 0.7 * step_cost + 0.3 * dt
     if step_cost > 0:          # the latest running estimate: one spike of load must not stick
         target.step_cost = step_cost
     return best, best_score

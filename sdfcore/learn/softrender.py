@@ -1,14 +1,21 @@
 """A differentiable silhouette and colour renderer on the torch evaluator (for refinement).
 
 Rays through a window of the camera frame are sphere-traced a fixed number of steps without
-gradient; each ray keeps its closest approach. One differentiable evaluation there gives the
-soft silhouette ``sigmoid((2 tau - d) / tau)`` (a hit reads ~0.88, a near miss fades out) and,
-from a tetrahedral finite difference of the same distance, a normal for the original look's
-Lambert shading (albedo x max(n . -light, 0)). Gradients reach every continuous parameter.
+gradient. The silhouette of a ray is read from the smallest distance along it, ``m``: for a
+miss the tracer's closest approach (> 0), for a hit the deepest of a few samples behind the
+surface (< 0), so ``m < 0`` is exactly the hard silhouette and ``sigmoid(-m / width)`` a soft
+one whose edge is not shifted. One differentiable evaluation at each ray's ``m`` point gives
+its gradient; ``m`` in units of the ray's pixel footprint makes the softness one value for
+every scale. (The earlier ``sigmoid((2 tau - d) / tau)`` at the closest approach read 0.88 on
+every hit, so each correctly covered pixel pushed the shape to grow, and its edge sat 2 tau
+outside the surface: fitted from the ground truth, silhouettes fell from 1.0 to ~0.87.)
+Colour: the original look's Lambert shading (albedo x max(n . -light, 0)) at the surface
+point, the normal from a tetrahedral finite difference, evaluated only where it is compared.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -16,6 +23,10 @@ import torch
 from ..evaluate import SceneTensors, evaluate_tensors
 
 _TAPS = torch.tensor([[1.0, -1.0, -1.0], [-1.0, -1.0, 1.0], [-1.0, 1.0, -1.0], [1.0, 1.0, 1.0]])
+# Behind a hit the deepest point is looked for at t_hit + span x 2^-k, k = 0..INSIDE_SAMPLES-1
+# (span: the window's side at that depth), so thin parts and thick bodies both get a sample.
+INSIDE_SAMPLES = 8
+NORMAL_STEP = 5e-3
 
 
 def window_rays(camera, frame_hw, window, res: int, dtype=torch.float32):
@@ -35,9 +46,25 @@ def window_rays(camera, frame_hw, window, res: int, dtype=torch.float32):
     return (torch.tensor(o.reshape(-1, 3), dtype=dtype), torch.tensor(d.reshape(-1, 3), dtype=dtype))
 
 
-def render_soft(st: SceneTensors, origins, dirs, light_dir, steps: int = 40, tau: float = 0.03,
-                far: float = 30.0, shade: bool = True):
-    """(silhouette (N,), shaded colour (N, 3) or None, hard hit mask (N,) bool)."""
+def window_angle(camera, frame_hw, window) -> float:
+    """The window's side as an angle (radians, small-angle): world size per unit of depth."""
+    return window[2] / frame_hw[0] * 2 * math.tan(math.radians(camera.fov_y) / 2)
+
+
+@dataclass
+class SoftRender:
+    m: torch.Tensor             # (N,) smallest distance along each ray (differentiable)
+    t: torch.Tensor             # (N,) depth of the surface point (hits) / closest approach
+    hit: torch.Tensor           # (N,) bool, the tracer converged on a surface
+    colour: torch.Tensor | None  # (N, 3) shaded colour where `shade` was asked, else zeros
+
+    def silhouette(self) -> torch.Tensor:
+        """The hard silhouette (N,) bool."""
+        return (self.m.detach() < 0) | self.hit
+
+
+def march(st: SceneTensors, origins, dirs, steps: int, far: float = 30.0):
+    """(t of the closest approach, distance there, converged) per ray, no gradient."""
     n = origins.shape[0]
     with torch.no_grad():
         t = torch.zeros(n, dtype=origins.dtype)
@@ -57,18 +84,45 @@ def render_soft(st: SceneTensors, origins, dirs, light_dir, steps: int = 40, tau
             # converged rays and escaped rays need no more steps
             active = active[(d.abs() > 1e-3 * torch.clamp(ta, min=1.0)) & (ta < far)]
         hit = best_d < 2e-3 * torch.clamp(best_t, min=1.0)
-    p = origins + dirs * best_t[:, None]
-    d, rgb = evaluate_tensors(st, p, with_colour=shade)
-    sil = torch.sigmoid((2 * tau - d) / tau)
-    if not shade:
-        return sil, None, hit
-    h = 5e-3
-    taps = _TAPS.to(p.dtype)
-    nsum = 0.0
-    for k in range(4):
-        dk, _ = evaluate_tensors(st, p + taps[k] * h, with_colour=False)
-        nsum = nsum + taps[k] * dk[:, None]
-    normal = torch.nn.functional.normalize(nsum, dim=-1)
-    tl = -torch.nn.functional.normalize(torch.as_tensor(light_dir, dtype=p.dtype), dim=0)
-    lambert = (normal * tl).sum(-1).clamp(min=0.0)
-    return sil, rgb * lambert[:, None], hit
+    return best_t, best_d, hit
+
+
+def _deepest(st, origins, dirs, best_t, best_d, hit, span_angle: float):
+    """t of the smallest sampled distance along each ray (the closest approach for misses)."""
+    t_m = best_t.clone()
+    idx = torch.nonzero(hit).reshape(-1)
+    if idx.numel() == 0:
+        return t_m
+    with torch.no_grad():
+        th = best_t[idx]
+        k = INSIDE_SAMPLES
+        frac = torch.tensor([2.0 ** (i - k + 1) for i in range(k)], dtype=th.dtype)
+        ts = th[:, None] + (th * span_angle)[:, None] * frac[None, :]
+        pts = origins[idx, None, :] + dirs[idx, None, :] * ts[..., None]
+        d, _ = evaluate_tensors(st, pts.reshape(-1, 3), with_colour=False)
+        dm, j = d.reshape(-1, k).min(1)
+        t_m[idx] = torch.where(dm < best_d[idx], ts.gather(1, j[:, None])[:, 0], th)
+    return t_m
+
+
+def render_soft(st: SceneTensors, origins, dirs, light_dir, span_angle: float, steps: int = 24,
+                shade=None) -> SoftRender:
+    """The rays' smallest distances and, at the hits among `shade` (bool (N,), None: all),
+    the shaded colour. `span_angle`: the window's side per unit depth (``window_angle``);
+    pass light_dir None for no colour."""
+    best_t, best_d, hit = march(st, origins, dirs, steps)
+    t_m = _deepest(st, origins, dirs, best_t, best_d, hit, span_angle)
+    m, _ = evaluate_tensors(st, origins + dirs * t_m[:, None], with_colour=False)
+    if light_dir is None:
+        return SoftRender(m, best_t, hit, None)
+    colour = torch.zeros(origins.shape[0], 3, dtype=origins.dtype)
+    idx = torch.nonzero(hit if shade is None else hit & shade).reshape(-1)
+    if idx.numel():
+        p = origins[idx] + dirs[idx] * best_t[idx, None]
+        taps = _TAPS.to(p.dtype)
+        d4, c4 = evaluate_tensors(st, (p[:, None, :] + taps[None] * NORMAL_STEP).reshape(-1, 3))
+        normal = torch.nn.functional.normalize((taps[None] * d4.reshape(-1, 4, 1)).sum(1), dim=-1)
+        tl = -torch.nn.functional.normalize(torch.as_tensor(light_dir, dtype=p.dtype), dim=0)
+        lambert = (normal * tl).sum(-1).clamp(min=0.0)
+        colour = colour.index_copy(0, idx, c4.reshape(-1, 4, 3).mean(1) * lambert[:, None])
+    return SoftRender(m, best_t, hit, colour)
