@@ -93,3 +93,22 @@ def test_true_depth_iou_takes_only_the_depth_out():
     assert D.true_depth_iou(wrong, sc) < 0.85
     from sdfcore.scene import Scene as _S
     assert D.true_depth_iou(_S(), sc) == 0.0
+
+
+def test_a_prediction_moves_into_the_input_cameras_frame(renderer):
+    """Seen from another camera, the moved scene gives the same image and the same shape."""
+    from sdfcore.learn.metrics import in_camera_frame, volume_metrics
+    from sdfcore.scene import Camera
+    sc = _scene()
+    other = Camera(position=(-8.0, 3.0, 9.0))
+    moved = in_camera_frame(sc, other)
+    a, b = renderer.render(sc, 96, 96), renderer.render(moved, 96, 96)
+    assert (a.mask != b.mask).sum() <= 6
+    both = a.mask & b.mask
+    assert np.percentile(np.abs(a.colour[both].astype(int) - b.colour[both].astype(int)), 99) <= 3
+    assert moved.camera == other
+    # rigid: distances from the camera kept, and the moved scene still is the same solid
+    assert centroid_distance(moved) == pytest.approx(centroid_distance(sc), rel=1e-6)
+    back = in_camera_frame(moved, sc.camera)
+    assert volume_metrics(back, sc)["vol_iou"] > 0.97
+    assert volume_metrics(moved, sc)["vol_iou"] < 0.8      # in the world it has turned

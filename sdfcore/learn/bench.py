@@ -80,7 +80,10 @@ def score_scenes(preds, gts, images, times, extra=None) -> list[dict]:
     """Per-scene metrics of predictions against ground truth (images are the inputs, uint8)."""
     from .ambiguity import depth_ratio, true_depth_iou
     from .decode import iou, renders
-    from .metrics import novel_view_iou, psnr, ssim, type_accuracy, volume_metrics
+    from .metrics import in_camera_frame, novel_view_iou, psnr, ssim, type_accuracy, volume_metrics
+    # a prediction lives in the training camera's frame: compare it in the input camera's
+    preds = [p if p.camera == g.camera else in_camera_frame(p, g.camera)
+             for p, g in zip(preds, gts)]
     n = len(preds)
     res = images.shape[1]
     pc, pm = renders(preds, res, res) if n else (None, None)

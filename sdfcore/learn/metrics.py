@@ -89,6 +89,26 @@ def volume_metrics(pred: Scene, gt: Scene, n: int = GRID) -> dict:
     return {"vol_iou": viou, "chamfer_l1": float(chamfer)}
 
 
+def in_camera_frame(scene: Scene, camera: Camera) -> Scene:
+    """The scene moved rigidly so that `camera` sees it as the scene's own camera does (same
+    image; the light turns with it). A prediction is made in the training camera's frame; one
+    image cannot say where its camera stood in the world, so against a ground truth seen from
+    another camera the prediction is compared in that camera's frame."""
+    from ..dataset.sampling import euler_from_matrix
+    from ..scene import Light, euler_matrix
+    src, dst = scene.camera, camera
+    bs = np.stack([src.basis()[1], src.basis()[2], src.basis()[0]], 1)   # columns r, u, f
+    bd = np.stack([dst.basis()[1], dst.basis()[2], dst.basis()[0]], 1)
+    m = bd @ bs.T
+    cs, cd = np.asarray(src.position, float), np.asarray(dst.position, float)
+    shapes = [s.copy(position=tuple(float(v) for v in cd + m @ (np.asarray(s.position, float) - cs)),
+                     rotation=euler_from_matrix(m @ euler_matrix(s.rotation)))
+              for s in scene.shapes]
+    light = Light(direction=tuple(float(v) for v in m @ np.asarray(scene.light.direction, float)),
+                  colour=scene.light.colour, ambient=scene.light.ambient)
+    return Scene(shapes=shapes, camera=dst, light=light, settings=scene.settings, name=scene.name)
+
+
 def with_camera(scene: Scene, camera: Camera) -> Scene:
     from .decode import dataset_look
     out = Scene(shapes=list(scene.shapes), camera=camera, light=scene.light,
