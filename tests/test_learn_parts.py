@@ -273,8 +273,15 @@ def test_warm_start_copies_every_tensor_that_fits(tmp_path):
     assert n_all == len(src.state_dict())
     assert all(torch.equal(a, b) for a, b in zip(src.state_dict().values(), same.state_dict().values()))
     bigger = SlotCNN(ModelConfig(types=types, width=8, hidden=64, input_size=96))   # 3x3 map
-    assert warm_start(bigger, tmp_path / "w.safetensors") == n_all - 1     # all but mlp.1.weight
+    assert warm_start(bigger, tmp_path / "w.safetensors") == n_all     # mlp.1.weight resampled
     assert torch.equal(bigger.features[0][0].weight, src.features[0][0].weight)
+    # the resampled first linear layer sees a 3x3 feature map as the old one saw its 2x2 area
+    # average: f_old = A f A^T per channel, with A the 2x3 area weights
+    a = torch.tensor([[2 / 3, 1 / 3, 0.0], [0.0, 1 / 3, 2 / 3]])
+    f = torch.randn(5, 48, 3, 3)
+    f_old = torch.einsum("ai,ncij,bj->ncab", a, f, a)
+    lin_old, lin_new = src.mlp[1], bigger.mlp[1]
+    assert torch.allclose(lin_new(f.flatten(1)), lin_old(f_old.flatten(1)), atol=1e-5)
 
 
 def test_depth_ambiguity_ceiling_is_one_at_the_true_depth_and_falls_off():

@@ -7,6 +7,7 @@ and ``losses.png`` (the curves), and the final weights (safetensors, config as m
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -225,17 +226,45 @@ def plot_losses(history: list[dict], path) -> None:
 
 def warm_start(model, path) -> int:
     """Copy the tensors of `path` whose name and shape match `model`'s; returns how many.
-    Layers whose shape changed (e.g. the first linear layer after a larger input) keep their
-    fresh initialisation."""
+    The first linear layer after a larger input (a larger final feature map) is resampled
+    (``_resample_linear``); any other layer whose shape changed keeps its fresh
+    initialisation."""
     from safetensors.torch import load_file
     state = load_file(str(path))
     own = model.state_dict()
     match = {k: v for k, v in state.items() if k in own and own[k].shape == v.shape}
     if not match:
         raise ValueError(f"init_weights {path}: no tensor matches the model")
+    key = "mlp.1.weight"
+    if key in state and key in own and key not in match:
+        grown = _resample_linear(state[key], own[key].shape, model.features[-1][0].out_channels
+                                 if hasattr(model.features[-1][0], "out_channels") else None)
+        if grown is not None:
+            match[key] = grown
     own.update(match)
     model.load_state_dict(own)
     return len(match)
+
+
+def _resample_linear(w, shape, channels):
+    """A (hidden, C*s*s) weight for a C x s' x s' feature map, from one for s x s: the old
+    weight composed with area resampling from s' x s' to s x s, so on a feature map that is
+    the s x s one enlarged the layer computes what it did before."""
+    import torch
+    if channels is None or w.shape[0] != shape[0]:
+        return None
+    s_old = int(round((w.shape[1] / channels) ** 0.5))
+    s_new = int(round((shape[1] / channels) ** 0.5))
+    if s_old * s_old * channels != w.shape[1] or s_new * s_new * channels != shape[1]:
+        return None
+    a = torch.zeros(s_old, s_new)       # area weights: old cell i covers [i, i+1) * s_new/s_old
+    step = s_new / s_old
+    for i in range(s_old):
+        for j in range(s_new):
+            a[i, j] = max(0.0, min(i * step + step, j + 1) - max(i * step, j)) / step
+    old = w.reshape(shape[0], channels, s_old, s_old)
+    new = torch.einsum("hcab,ai,bj->hcij", old, a, a)
+    return new.reshape(shape).contiguous()
 
 
 def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=None,
@@ -270,14 +299,19 @@ def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=No
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
     # warm-up then cosine, as a function of the step so a resumed run may extend `steps`
     warm = max(1, int(cfg.steps * cfg.warmup_frac))
-    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: min(1.0, (s + 1) / warm) * (
-        0.05 + 0.95 * 0.5 * (1 + np.cos(np.pi * min(1.0, s / max(cfg.steps, 1))))))
+    # a Python float: a numpy one would put numpy scalars in the optimiser's checkpointed state
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: float(min(1.0, (s + 1) / warm) * (
+        0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(1.0, s / max(cfg.steps, 1)))))))
     step, history, best_val = 0, [], float("inf")
     ckpt = out / "checkpoint.pt"
     if cfg.init_weights and not (resume and ckpt.exists()):
         warm_start(model, cfg.init_weights)
     if resume and ckpt.exists():
-        state = torch.load(ckpt, weights_only=False)
+        try:
+            state = torch.load(ckpt, weights_only=True)
+        except Exception as e:  # noqa: BLE001 - pickle-only content: never executed
+            raise ValueError(f"{ckpt} cannot be resumed safely (it holds more than tensors and "
+                             f"numbers: {type(e).__name__}); start over with --no-resume") from e
         if state.get("types") == list(types):
             model.load_state_dict(state["model"])
             opt.load_state_dict(state["opt"])
@@ -307,6 +341,9 @@ def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=No
         if step % cfg.checkpoint_every == 0 or step == cfg.steps:
             history.append({"step": step, "val": evaluate_loss(model, crops, descs, targets,
                                                                val_idx, types)})
+            # plain numbers only, so resuming can load it with weights_only=True (no pickle)
+            history = [{k: float(v) if isinstance(v, (np.floating, np.integer)) else v
+                        for k, v in h.items()} for h in history]
             torch.save({"model": model.state_dict(), "opt": opt.state_dict(),
                         "sched": sched.state_dict(), "step": step, "history": history,
                         "types": list(types)}, ckpt)
