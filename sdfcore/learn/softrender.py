@@ -63,26 +63,62 @@ class SoftRender:
         return (self.m.detach() < 0) | self.hit
 
 
+def ray_interval(st: SceneTensors, origins, dirs, far: float = 30.0):
+    """(t_in, t_out) per ray: where it crosses the union of the shapes' local boxes (the
+    primitive table's AABBs, grown by a smooth blend's bulge); t_in > t_out for a ray that
+    misses them all. The march starts at t_in and ends at t_out: most of its work was the
+    approach and the escape."""
+    from ..scene import BLEND_SCALE, euler_matrix
+    n = origins.shape[0]
+    t_in = torch.full((n,), math.inf, dtype=torch.float64)
+    t_out = torch.full((n,), -math.inf, dtype=torch.float64)
+    o64, d64 = origins.double(), dirs.double()
+    for s, blend in zip(st.to_shapes(), st.blend.detach().tolist()):
+        lo, hi = (np.asarray(v, float) for v in s.primitive.bounds(s.dims))
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            return torch.zeros(n, dtype=origins.dtype), torch.full((n,), far, dtype=origins.dtype)
+        grow = 0.01 * float(np.max(hi - lo)) + 0.25 * BLEND_SCALE * max(blend, 0.0) + 1e-3
+        rot = torch.as_tensor(euler_matrix(s.rotation), dtype=torch.float64)
+        # local = R^T (p - pos): rows times R
+        lo_ = o64 - torch.as_tensor(s.position, dtype=torch.float64)
+        ol, dl = lo_ @ rot, d64 @ rot
+        inv = 1.0 / torch.where(dl.abs() < 1e-12, torch.full_like(dl, 1e-12), dl)
+        a = (torch.as_tensor(lo - grow) - ol) * inv
+        b = (torch.as_tensor(hi + grow) - ol) * inv
+        near = torch.minimum(a, b).amax(-1).clamp(min=0)
+        farr = torch.maximum(a, b).amin(-1)
+        crosses = near <= farr
+        t_in = torch.where(crosses, torch.minimum(t_in, near), t_in)
+        t_out = torch.where(crosses, torch.maximum(t_out, farr), t_out)
+    return t_in.to(origins.dtype), t_out.clamp(max=far).to(origins.dtype)
+
+
 def march(st: SceneTensors, origins, dirs, steps: int, far: float = 30.0):
-    """(t of the closest approach, distance there, converged) per ray, no gradient."""
+    """(t of the closest approach, distance there, converged) per ray, no gradient; a ray
+    that misses every box keeps its closest point to the shapes' mean position, unmarched.
+    Every ray is evaluated every step (finished ones stand still): for the few thousand rays
+    of a refinement window a call costs about the same for any count, and compacting the
+    active set cost as much as the evaluations."""
     n = origins.shape[0]
     with torch.no_grad():
-        t = torch.zeros(n, dtype=origins.dtype)
-        best_t = torch.zeros(n, dtype=origins.dtype)
+        t_in, t_out = ray_interval(st, origins, dirs, far)
+        inside = t_in <= t_out
+        centre = st.position.detach().mean(0).to(origins.dtype)
+        t = torch.where(inside, t_in, ((centre - origins) * dirs).sum(-1).clamp(min=0))
+        best_t = t.clone()
         best_d = torch.full((n,), float("inf"), dtype=origins.dtype)
-        active = torch.arange(n)
-        for _ in range(steps):
-            if active.numel() == 0:
+        live = inside.clone()
+        eps = 1e-3 * t_in.clamp(min=1.0)
+        for k in range(steps):
+            d, _ = evaluate_tensors(st, origins + dirs * t[:, None], with_colour=False)
+            better = live & (d < best_d)
+            best_d = torch.where(better, d, best_d)
+            best_t = torch.where(better, t, best_t)
+            t = torch.where(live, t + d.clamp(min=-0.5) * 0.9, t)
+            # converged rays and rays out of their boxes need no more steps
+            live = live & (d.abs() > eps) & (t < t_out)
+            if k % 4 == 3 and not live.any():
                 break
-            ta = t[active]
-            d, _ = evaluate_tensors(st, origins[active] + dirs[active] * ta[:, None], with_colour=False)
-            better = d < best_d[active]
-            best_d[active] = torch.where(better, d, best_d[active])
-            best_t[active] = torch.where(better, ta, best_t[active])
-            ta = torch.clamp(ta + d.clamp(min=-0.5) * 0.9, 0.0, far)
-            t[active] = ta
-            # converged rays and escaped rays need no more steps
-            active = active[(d.abs() > 1e-3 * torch.clamp(ta, min=1.0)) & (ta < far)]
         hit = best_d < 2e-3 * torch.clamp(best_t, min=1.0)
     return best_t, best_d, hit
 
