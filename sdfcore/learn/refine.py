@@ -32,6 +32,9 @@ PRUNE_EPS = 0.01
 PRUNE_MODE = "linear"
 COLOUR_WEIGHT = 0.5
 SOFT_WIDTH = 0.5        # pixels: the soft silhouette's edge width (logistic scale)
+SOFT_WIDTH_START = None  # a fit's soft edge narrows from this to SOFT_WIDTH (None: fixed)
+SIL_LOSS = "bce"
+COLOUR_CORE = 0.5       # colour is compared where the target mask is above this
 DT_WEIGHT = 0.0         # per pixel of distance, for pixels on the wrong side of the edge
 COARSE_RES = 40         # the first COARSE_SHARE of a fit runs at this resolution
 COARSE_SHARE = 0.0
@@ -58,12 +61,14 @@ class Target:
         self.rgb = torch.tensor(framing.crop(crop, (0, 0, s), res).reshape(-1, 3))
         self.mask = torch.tensor(framing.crop(cmask[..., None], (0, 0, s), res).reshape(-1))
         self.inside = self.mask > 0.5
+        self.core = self.mask > COLOUR_CORE
         self.origins, self.dirs = window_rays(camera, frame_hw, window, res)
         self.span = window_angle(camera, frame_hw, window)
         self.light = light_dir
         self.res = res
         self._args = (crop, cmask, window, frame_hw, camera, light_dir)
         self._coarse = None
+        self.soft_width = SOFT_WIDTH
 
     def coarse(self) -> "Target":
         """The same target at COARSE_RES (itself when that is not coarser)."""
@@ -75,18 +80,22 @@ class Target:
 
     def _render(self, st: SceneTensors):
         return render_soft(st, self.origins, self.dirs, self.light, self.span, steps=STEPS,
-                           shade=self.inside)
+                           shade=self.inside | self.core)
 
     def loss(self, st: SceneTensors) -> tuple[torch.Tensor, float]:
         """(differentiable loss, score of the same render)."""
         r = self._render(st)
         # distances in pixels: one softness and one weight for near and far, small and big
         x = r.m / (r.t.detach() * (self.span / self.res)).clamp(min=1e-4)
-        loss = F.binary_cross_entropy_with_logits(-x / SOFT_WIDTH, self.mask)
+        bce = F.binary_cross_entropy_with_logits(-x / self.soft_width, self.mask, reduction="none")
+        if SIL_LOSS == "bce_out":
+            bce = torch.where(r.hit & self.inside, torch.zeros_like(bce), bce)
+        loss = bce.mean()
         if DT_WEIGHT:
             # beyond the soft edge BCE has no gradient: pull every wrong pixel by its distance
-            loss = loss + DT_WEIGHT * (self.mask * F.relu(x) + (1 - self.mask) * F.relu(-x)).mean()
-        w = self.inside & r.hit
+            hard = self.inside.to(x.dtype)
+            loss = loss + DT_WEIGHT * (hard * F.relu(x) + (1 - hard) * F.relu(-x)).mean()
+        w = self.core & r.hit
         if w.any():
             loss = loss + COLOUR_WEIGHT * (r.colour[w] - self.rgb[w]).abs().mean()
         return loss, self._score(r)
@@ -197,6 +206,11 @@ def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: floa
                 g["lr"] = b * (LR_DECAY + (1 - LR_DECAY) * 0.5 * (1 + math.cos(math.pi * f)))
         opt.zero_grad()
         tg = coarse if t < coarse_end else target
+        if SOFT_WIDTH_START:
+            f = min(1.0, (t - t0) / seconds) if seconds > 0 else 1.0
+            tg.soft_width = SOFT_WIDTH_START * (SOFT_WIDTH / SOFT_WIDTH_START) ** f
+        else:
+            tg.soft_width = SOFT_WIDTH
         loss, score = tg.loss(st)          # the score of the parameters before this step
         if tg is target and score < best_score:
             best, best_score = _scene_of(st, scene), score
