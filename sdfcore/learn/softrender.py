@@ -23,9 +23,9 @@ import torch
 from ..evaluate import SceneTensors, evaluate_tensors
 
 _TAPS = torch.tensor([[1.0, -1.0, -1.0], [-1.0, -1.0, 1.0], [-1.0, 1.0, -1.0], [1.0, 1.0, 1.0]])
-# Behind a hit the deepest point is looked for at t_hit + span x 2^-k, k = 0..INSIDE_SAMPLES-1
+# Behind a hit the deepest point is looked for at t_hit + span x 2^(-k/2), k = 0..INSIDE_SAMPLES-1
 # (span: the window's side at that depth), so thin parts and thick bodies both get a sample.
-INSIDE_SAMPLES = 8
+INSIDE_SAMPLES = 16
 NORMAL_STEP = 5e-3
 
 
@@ -132,7 +132,7 @@ def _deepest(st, origins, dirs, best_t, best_d, hit, span_angle: float):
     with torch.no_grad():
         th = best_t[idx]
         k = INSIDE_SAMPLES
-        frac = torch.tensor([2.0 ** (i - k + 1) for i in range(k)], dtype=th.dtype)
+        frac = torch.tensor([2.0 ** ((i - k + 1) / 2) for i in range(k)], dtype=th.dtype)
         ts = th[:, None] + (th * span_angle)[:, None] * frac[None, :]
         pts = origins[idx, None, :] + dirs[idx, None, :] * ts[..., None]
         d, _ = evaluate_tensors(st, pts.reshape(-1, 3), with_colour=False)
