@@ -31,14 +31,12 @@ PRUNE_EPS = 0.01
 # worse (see docs/model_card.md)
 PRUNE_MODE = "linear"
 COLOUR_WEIGHT = 0.5
-SOFT_WIDTH = 0.5        # pixels: the soft silhouette's edge width (logistic scale)
-SOFT_WIDTH_START = None  # a fit's soft edge narrows from this to SOFT_WIDTH (None: fixed)
-SIL_LOSS = "bce"
-COLOUR_CORE = 0.5       # colour is compared where the target mask is above this
-DT_WEIGHT = 0.0         # per pixel of distance, for pixels on the wrong side of the edge
-COARSE_RES = 40         # the first COARSE_SHARE of a fit runs at this resolution
-COARSE_SHARE = 0.0
-LR_DECAY = 1.0          # cosine from lr to LR_DECAY x lr over a fit (1: constant)
+# The soft silhouette's edge width (logistic scale) in pixels of the ray's footprint. Tried
+# side by side and not shipped (no clear gain on 24 + 24 held-out scenes at 0.5 s and 2 s, see
+# docs/model_card.md): 0.25 narrowing from 1.0 over a fit, colour compared only where the mask
+# is > 0.95, a 56x56 window, a hinge on the distances of wrong pixels, a 24x24 first 30% of
+# each fit, a cosine learning-rate decay to 0.1x.
+SOFT_WIDTH = 0.5
 # One view cannot tell size from distance: a silhouette fit alone may drift along the view ray
 # (the bench saw volumetric IoU fall from 0.5 s to 2 s of fitting while the silhouette got
 # better). A pull towards the start's positions (weight per squared unit) was tried at 0.2 and
@@ -55,47 +53,29 @@ PIN_DEPTH = True
 class Target:
     """The framed image and mask at the refinement resolution, with the window's rays."""
 
-    def __init__(self, crop, cmask, window, frame_hw, camera, light_dir, res: int = RES):
+    def __init__(self, crop, cmask, window, frame_hw, camera, light_dir, res: int | None = None):
         from . import framing
+        res = res or RES
         s = crop.shape[0]
         self.rgb = torch.tensor(framing.crop(crop, (0, 0, s), res).reshape(-1, 3))
         self.mask = torch.tensor(framing.crop(cmask[..., None], (0, 0, s), res).reshape(-1))
         self.inside = self.mask > 0.5
-        self.core = self.mask > COLOUR_CORE
         self.origins, self.dirs = window_rays(camera, frame_hw, window, res)
         self.span = window_angle(camera, frame_hw, window)
         self.light = light_dir
         self.res = res
-        self._args = (crop, cmask, window, frame_hw, camera, light_dir)
-        self._coarse = None
-        self.soft_width = SOFT_WIDTH
-
-    def coarse(self) -> "Target":
-        """The same target at COARSE_RES (itself when that is not coarser)."""
-        if COARSE_RES >= self.res:
-            return self
-        if self._coarse is None or self._coarse.res != COARSE_RES:
-            self._coarse = Target(*self._args, res=COARSE_RES)
-        return self._coarse
 
     def _render(self, st: SceneTensors):
         return render_soft(st, self.origins, self.dirs, self.light, self.span, steps=STEPS,
-                           shade=self.inside | self.core)
+                           shade=self.inside)
 
     def loss(self, st: SceneTensors) -> tuple[torch.Tensor, float]:
         """(differentiable loss, score of the same render)."""
         r = self._render(st)
         # distances in pixels: one softness and one weight for near and far, small and big
         x = r.m / (r.t.detach() * (self.span / self.res)).clamp(min=1e-4)
-        bce = F.binary_cross_entropy_with_logits(-x / self.soft_width, self.mask, reduction="none")
-        if SIL_LOSS == "bce_out":
-            bce = torch.where(r.hit & self.inside, torch.zeros_like(bce), bce)
-        loss = bce.mean()
-        if DT_WEIGHT:
-            # beyond the soft edge BCE has no gradient: pull every wrong pixel by its distance
-            hard = self.inside.to(x.dtype)
-            loss = loss + DT_WEIGHT * (hard * F.relu(x) + (1 - hard) * F.relu(-x)).mean()
-        w = self.core & r.hit
+        loss = F.binary_cross_entropy_with_logits(-x / SOFT_WIDTH, self.mask)
+        w = self.inside & r.hit
         if w.any():
             loss = loss + COLOUR_WEIGHT * (r.colour[w] - self.rgb[w]).abs().mean()
         return loss, self._score(r)
@@ -176,9 +156,7 @@ def _pin_depth(st: SceneTensors, camera_pos, depth: float, lengths: torch.Tensor
 def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: float = 0.03,
              pin_depth: bool | None = None):
     """Adam on position, rotation, dims, colour for `seconds`; (best scene, its score).
-    With `pin_depth` (default PIN_DEPTH) the scene's centroid depth stays the start's.
-    The first COARSE_SHARE of the time fits against ``target.coarse()``; only scores at the
-    target's own resolution count for the best."""
+    With `pin_depth` (default PIN_DEPTH) the scene's centroid depth stays the start's."""
     from ..jobs import check
     if not scene.shapes:
         return scene, target.score(_tensors(scene))
@@ -189,30 +167,16 @@ def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: floa
     depth = centroid_depth(st, cam) if pin else None
     opt = torch.optim.Adam([{"params": [st.position, st.dims, st.rgb], "lr": lr},
                             {"params": [st.rotation], "lr": lr * 60}])
-    base = [g["lr"] for g in opt.param_groups]
-    t0 = time.perf_counter()
-    end = t0 + seconds
-    coarse = target.coarse() if COARSE_SHARE > 0 else target
-    coarse_end = t0 + COARSE_SHARE * seconds if coarse is not target else t0
-    best, best_score = scene, (target.score(st) if coarse is not target else math.inf)
+    best, best_score = scene, math.inf
+    end = time.perf_counter() + seconds
     step_cost = 0.0
     start_pos = st.position.detach().clone()
     while True:
         check(cancel)
         t = time.perf_counter()
-        if LR_DECAY != 1.0:
-            f = min(1.0, (t - t0) / seconds) if seconds > 0 else 1.0
-            for g, b in zip(opt.param_groups, base):
-                g["lr"] = b * (LR_DECAY + (1 - LR_DECAY) * 0.5 * (1 + math.cos(math.pi * f)))
         opt.zero_grad()
-        tg = coarse if t < coarse_end else target
-        if SOFT_WIDTH_START:
-            f = min(1.0, (t - t0) / seconds) if seconds > 0 else 1.0
-            tg.soft_width = SOFT_WIDTH_START * (SOFT_WIDTH / SOFT_WIDTH_START) ** f
-        else:
-            tg.soft_width = SOFT_WIDTH
-        loss, score = tg.loss(st)          # the score of the parameters before this step
-        if tg is target and score < best_score:
+        loss, score = target.loss(st)          # the score of the parameters before this step
+        if score < best_score:
             best, best_score = _scene_of(st, scene), score
         # stop when the next step would overrun the budget (steps cost ~ a forward + backward)
         if time.perf_counter() + 2 * step_cost >= end or not torch.isfinite(loss):
