@@ -7,8 +7,10 @@ surface (< 0), so ``m < 0`` is exactly the hard silhouette and ``sigmoid(-m / wi
 one whose edge is not shifted. One differentiable evaluation at each ray's ``m`` point gives
 its gradient; ``m`` in units of the ray's pixel footprint makes the softness one value for
 every scale. (The earlier ``sigmoid((2 tau - d) / tau)`` at the closest approach read 0.88 on
-every hit, so each correctly covered pixel pushed the shape to grow, and its edge sat 2 tau
-outside the surface: fitted from the ground truth, silhouettes fell from 1.0 to ~0.87.)
+every hit, so covered pixels never stopped pulling, and its edge sat 2 tau outside the
+surface: its loss was lowest for a rendered sphere and box 5% smaller than they are, and 40
+Adam steps from the ground truth took the 128x128 silhouette IoU from 1.0 to 0.84 on average
+over 12 held-out scenes; 0.93 with this one.)
 Colour: the original look's Lambert shading (albedo x max(n . -light, 0)) at the surface
 point, the normal from a tetrahedral finite difference, evaluated only where it is compared.
 """
