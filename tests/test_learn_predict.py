@@ -89,3 +89,26 @@ def test_cli_predict_writes_a_scene_or_says_why(tmp_path, rendered):
     bad.write_bytes(b"not a jpeg")
     assert main(["predict", str(bad), "-o", str(tmp_path / "x.csv")]) == 2
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_holes_the_background_shows_through_stay_background(renderer):
+    """A torus face-on and a box frame: the sky seen through them is not object (a filled
+    target made a box frame's fit a solid square)."""
+    from sdfcore.learn.decode import dataset_look
+    from scipy import ndimage
+    from sdfcore.learn.segment import object_mask
+    from sdfcore.scene import Camera, Scene, Shape
+    for shape in (Shape.of(3, slots={"a": 2.5, "b": 0.5}, rgb=(0.9, 0.2, 0.2)),
+                  Shape.of(17, slots={"a": 2.0, "b": 2.0, "c": 2.0, "d": 0.2},
+                           rgb=(0.2, 0.8, 0.3))):
+        sc = dataset_look(Scene(shapes=[shape], camera=Camera(position=(0.0, 0.0, -12.0))))
+        res = renderer.render(sc, 128, 128)
+        rgb = res.colour.astype(np.float32) / 255
+        mask, method = object_mask(rgb)
+        assert method == "render background"
+        union = (mask | res.mask).sum()
+        assert (mask & res.mask).sum() / union > 0.97
+        assert res.mask.sum() < 0.85 * ndimage.binary_fill_holes(res.mask).sum()     # a real hole
+        # an alpha channel's holes are transparent: they stay background too
+        amask, how = object_mask(rgb, res.mask.astype(np.float32))
+        assert how == "alpha" and np.array_equal(amask, res.mask)

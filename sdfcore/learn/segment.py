@@ -4,7 +4,10 @@ In order: an alpha channel if the image has one; the renderer's own sky gradient
 border matches it (our renders, and the editor's screenshots); otherwise border-colour
 statistics (the border is assumed to be background), a threshold on the colour distance,
 two rounds of a foreground/background Gaussian colour model (a GrabCut-like refinement without
-the graph cut), then the largest connected component with its holes filled.
+the graph cut), then the largest connected component with its holes filled. Holes are filled
+only there: a hole in an alpha mask is transparent and a hole in a render is the sky seen
+through the object (a torus, a link, a box frame), so both stay background (filling them
+made a box frame's target a solid square: its mask IoU against the truth was 0.33).
 """
 from __future__ import annotations
 
@@ -13,7 +16,7 @@ import numpy as np
 from .framing import sky
 
 
-def _clean(mask: np.ndarray, opening: bool = False) -> np.ndarray:
+def _clean(mask: np.ndarray, opening: bool = False, fill: bool = True) -> np.ndarray:
     from scipy import ndimage
     if not mask.any():
         return mask
@@ -26,7 +29,7 @@ def _clean(mask: np.ndarray, opening: bool = False) -> np.ndarray:
     keep = np.zeros(n + 1, bool)
     big = sizes.max()
     keep[1:] = sizes >= 0.2 * big          # the largest part and any part of similar size
-    return ndimage.binary_fill_holes(keep[lab])
+    return ndimage.binary_fill_holes(keep[lab]) if fill else keep[lab]
 
 
 def border_pixels(rgb: np.ndarray, width: int) -> np.ndarray:
@@ -79,8 +82,8 @@ def border_statistics_mask(rgb: np.ndarray) -> np.ndarray:
 def object_mask(rgb: np.ndarray, alpha: np.ndarray | None = None) -> tuple[np.ndarray, str]:
     """(mask bool HxW, method name)."""
     if alpha is not None:
-        return _clean(alpha > 0.5), "alpha"
+        return _clean(alpha > 0.5, fill=False), "alpha"
     m = sky_mask(rgb)
     if m is not None:
-        return _clean(m), "render background"
+        return _clean(m, fill=False), "render background"
     return border_statistics_mask(rgb), "border colour statistics"
