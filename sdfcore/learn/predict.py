@@ -41,12 +41,13 @@ def prepare(rgb: np.ndarray, alpha):
 
 def predict_image(image_path_or_array, *, refine_seconds: float = 0, max_shapes=None,
                   progress=None, cancel=None, weights=None,
-                  hue_count: bool = True) -> tuple[Scene, dict]:
+                  hue_count: bool = True, prune_to_hues: bool = True) -> tuple[Scene, dict]:
     """(Scene, info) with info: confidence 0..1, mask (the object mask used, HxW bool of the
     possibly downsampled image), low_confidence, message, shapes (per-shape probabilities),
     silhouette (the prediction's mask in the same frame), timings, segmentation, refined,
     hue_clusters. `hue_count`: the image's hue clusters (``hues``) are a lower bound on the
-    shapes a flat-coloured object shows; fewer confident slots are topped up to it."""
+    shapes a flat-coloured object shows; fewer confident slots are topped up to it, and with
+    `prune_to_hues` refinement does not prune below it."""
     from ..jobs import check, no_progress
     from .image_input import ImageInputError, load_image
     progress = progress or no_progress
@@ -89,13 +90,15 @@ def predict_image(image_path_or_array, *, refine_seconds: float = 0, max_shapes=
     timings["cnn"] = time.perf_counter() - t1
     check(cancel)
     refined = False
+    min_prune = len(clusters) if prune_to_hues else 1
     if refine_seconds and refine_seconds > 0:
         from .refine import refine_scene
         progress(0.3, "refining")
         t2 = time.perf_counter()
         scene, rep = refine_scene(scene, crop, cmask, window, mask.shape, refine_seconds,
                                   shape_info=shape_info, types=model.cfg.types,
-                                  progress=lambda f, m: progress(0.3 + 0.6 * f, m), cancel=cancel)
+                                  progress=lambda f, m: progress(0.3 + 0.6 * f, m), cancel=cancel,
+                                  min_shapes=min_prune)
         timings["refine"] = time.perf_counter() - t2
         refined = rep.get("improved", False)
     progress(0.9, "checking the silhouette")

@@ -219,9 +219,10 @@ MIN_FIT_STEPS = 4       # a candidate fitted for fewer steps than this is not wo
 
 
 def refine_scene(scene: Scene, crop, cmask, window, frame_hw, seconds: float, shape_info=None,
-                 types=None, progress=None, cancel=None) -> tuple[Scene, dict]:
+                 types=None, progress=None, cancel=None, min_shapes: int = 1) -> tuple[Scene, dict]:
     """Fit, try alternatives, prune, fit again within `seconds`; never returns a worse score
-    than the start.
+    than the start. Pruning keeps at least `min_shapes` (the image's hue count: a lower bound
+    on the shapes it shows).
 
     Alternatives (``choices.discrete_choices``: the CNN's top-k types or operations of every
     shape it was unsure of, least sure first): the current shape and each alternative are fitted
@@ -277,7 +278,7 @@ def refine_scene(scene: Scene, crop, cmask, window, frame_hw, seconds: float, sh
     j = len(best.shapes) - 1
     exist = [i.get("exist", 0.5) for i in shape_info] if shape_info and \
         len(shape_info) == len(best.shapes) else [0.5] * len(best.shapes)
-    while j >= 0 and len(best.shapes) > 1 and left() > max(0.05 * seconds, cost()):
+    while j >= 0 and len(best.shapes) > max(1, min_shapes) and left() > max(0.05 * seconds, cost()):
         progress(1 - left() / seconds, "pruning")
         cand = _without(best, j)
         s = target.score(_tensors(cand))
