@@ -295,9 +295,11 @@ def goals(results: dict) -> str:
                 f"{_fmt(ceil)})")
 
     one_type_ref, _ = refined("1 shape", "type_acc")
+    same = next((v for m, v in results.get("1 shape", {}).items() if m.startswith("CNN (same")), {})
     rows = [
         ("1 shape: type accuracy >= 0.95",
-         f"{_fmt(get('1 shape', 'CNN', 'type_acc'))} (refined: {_fmt(one_type_ref)})"),
+         f"{_fmt(get('1 shape', 'CNN', 'type_acc'))} (refined: {_fmt(one_type_ref)} on "
+         f"{same.get('n', '-')} scenes where the CNN alone has {_fmt(same.get('type_acc'))})"),
         ("1 shape: vol IoU >= 0.85 within 2 s",
          vol("1 shape", one_iou, one_m) + f", {one_m}, median {_fmt(one_t, 2)} s"),
         ("2-4 with ops: vol IoU >= 0.70 from the CNN", vol("2-4 with ops", get("2-4 with ops", "CNN", "vol_iou"), "CNN")),
