@@ -40,3 +40,18 @@ def test_missing_ray_is_a_clear_error(monkeypatch):
     monkeypatch.setattr(builtins, "__import__", no_ray)
     with pytest.raises(RuntimeError, match=r"pip install 'sdfnet\[cluster\]'"):
         cluster.import_ray()
+
+
+def test_preparing_the_folder_leaves_other_shards_probes_alone(tmp_path):
+    """Shards prepare one folder at once: each writability probe is the process's own (a
+    shared probe name let one shard delete another's: a FileNotFoundError in a Ray task)."""
+    from sdfcore.dataset.generator import _prepare
+    out = tmp_path / "d"
+    out.mkdir()
+    theirs = out / ".write_test"          # another shard's probe, in flight
+    theirs.write_bytes(b"ok")
+    o = DatasetOptions(size=3, seed=5, resolution=16)
+    _prepare(o, out, None)
+    _prepare(o, out, None)                 # and again on the prepared folder
+    assert theirs.read_bytes() == b"ok"
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".write_test")) == [".write_test"]

@@ -23,6 +23,7 @@ import hashlib
 import json
 import os
 import platform
+import tempfile
 import zlib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -118,9 +119,12 @@ def _prepare(options: DatasetOptions, out: Path, ctx) -> DatasetOptions:
         if options.masks:
             (out / "masks").mkdir(exist_ok=True)
         (out / "shards").mkdir(exist_ok=True)
-        probe = out / ".write_test"
-        probe.write_bytes(b"ok")
-        probe.unlink()
+        # a probe of this process's own: shards of one run prepare the folder at once, and a
+        # shared name let one shard delete another's probe (a FileNotFoundError in a Ray task)
+        fd, probe = tempfile.mkstemp(prefix=".write_test.", dir=out)
+        os.write(fd, b"ok")
+        os.close(fd)
+        os.unlink(probe)
     except OSError as e:
         raise OSError(e.errno, f"cannot write the dataset to {out}: {e.strerror or e}") from e
     old = read_manifest(out)
