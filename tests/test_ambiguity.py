@@ -79,6 +79,18 @@ def test_shapes_of_built_in_size_and_empty_scenes_stay():
     from sdfcore import primitives as prims
     cone = {s.label: D.is_length(s) for s in prims.get(6).slots}
     assert cone == {"slope (radius part)": False, "slope (height part)": False, "height": True}
+    # whole words: a triangle's size is a length, a half-angle is not
+    assert D.is_length(prims.get(10).slots[0]) and not D.is_length(prims.get(4).slots[2])
+
+
+def test_a_triangular_prism_scales_with_its_scene(renderer):
+    from sdfcore.learn.decode import dataset_look
+    sc = dataset_look(Scene(shapes=[Shape.of(10, slots={"a": 3.0, "b": 1.5}, rotation=(30, 40, 0),
+                                             rgb=(0.9, 0.6, 0.1))]))
+    big = D.scale_about_camera(sc, 1.1)
+    assert big.shapes[0].dims[0] == pytest.approx(3.3)
+    a, b = renderer.render(sc, 96, 96), renderer.render(big, 96, 96)
+    assert a.mask.sum() > 500 and (a.mask != b.mask).sum() <= 6
 
 
 def test_true_depth_iou_takes_only_the_depth_out():

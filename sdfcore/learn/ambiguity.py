@@ -25,6 +25,8 @@ CNN's depth. The constraints are soft (Gaussian fall-off of width ``softness`` i
 """
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from .. import primitives as prims
@@ -86,15 +88,16 @@ def true_depth_iou(pred, gt) -> float:
     return scaled_pair_iou(pred, gt, 1.0 / depth_ratio(pred, gt))
 
 
-# words of slot labels that are not lengths (they stay when a scene is scaled)
-NOT_LENGTH = ("slope", "angle", "sin ", "cos ", "ratio", "iterations", "scale", "normal")
+# words of slot labels that are not lengths (they stay when a scene is scaled); whole words
+# only: "triangle size" is a length
+NOT_LENGTH = re.compile(r"\b(slope|angle|sin|cos|ratio|iterations|scale|normal)\b")
 # types with a built-in size, so scaling their slots changes their shape: the pyramid's base is
 # a fixed unit square (its image tells its size), the fractal's folds have fixed offsets
 FIXED_SIZE = frozenset({26, 29})
 
 
 def is_length(slot) -> bool:
-    return not any(w in slot.label for w in NOT_LENGTH)
+    return NOT_LENGTH.search(slot.label) is None
 
 
 def scalable(scene: Scene) -> bool:
