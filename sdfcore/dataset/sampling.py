@@ -91,6 +91,11 @@ def centroid_offset(index: int, dims, r: np.ndarray) -> np.ndarray:
     return r @ np.asarray(p.gen_center(list(dims)), float)
 
 
+def centroid(index: int, position, rotation, dims) -> np.ndarray:
+    """World centroid of a primitive given its origin `position` and Euler `rotation` (degrees)."""
+    return np.asarray(position, float) - centroid_offset(index, dims, euler_matrix(rotation))
+
+
 def centred_position(p: prims.Primitive, dims, rotation, centre) -> tuple[float, float, float]:
     """Where to put the primitive's origin so its centroid lands on `centre` (paper 2, 3.1)."""
     pos = np.asarray(centre, float)

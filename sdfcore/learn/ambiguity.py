@@ -30,7 +30,7 @@ import re
 import numpy as np
 
 from .. import primitives as prims
-from ..scene import Scene, euler_matrix
+from ..scene import Scene
 from .metrics import GRID, _bounds
 
 CUBE = 1.0            # the generator's centroid cube half-side (DatasetOptions.vary_position)
@@ -112,15 +112,10 @@ def length_slots(index: int) -> list:
             if sl.gen is not None and is_length(sl) and min(sl.gen) != max(sl.gen)]
 
 
-def _centroid(shape) -> np.ndarray:
-    from ..dataset.sampling import centroid_offset
-    return np.asarray(shape.position, float) - centroid_offset(shape.index, shape.dims,
-                                                               euler_matrix(shape.rotation))
-
-
 def log_posterior(scene: Scene, log_s: np.ndarray, softness: float = SOFTNESS) -> np.ndarray:
     """log p(s | image) up to a constant, on the grid `log_s`, for `scene` as the image-fixed
     parameters (s = 1 is the scene as given)."""
+    from ..dataset.sampling import centroid
     cam = np.asarray(scene.camera.position, float)
     s = np.exp(log_s)
     logp = np.zeros_like(log_s)
@@ -136,8 +131,7 @@ def log_posterior(scene: Scene, log_s: np.ndarray, softness: float = SOFTNESS) -
         logp -= 0.5 * ((below + above) / softness) ** 2
 
     for sh in scene.visible_shapes():
-        c = _centroid(sh)
-        rel = c - cam
+        rel = centroid(sh.index, sh.position, sh.rotation, sh.dims) - cam
         for axis in range(3):           # cam + s * rel within [-CUBE, CUBE] on this axis
             n += 1
             if abs(rel[axis]) < 1e-9:

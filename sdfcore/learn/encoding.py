@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from .. import primitives as prims
-from ..dataset.sampling import centroid_offset
+from ..dataset.sampling import centroid, centroid_offset
 from ..scene import Op, Shape, euler_matrix, rgb_to_hsv
 
 OPS = (Op.UNION, Op.INTERSECT, Op.SUBTRACT)
@@ -147,8 +147,7 @@ def denormalise_dims(index: int, n) -> tuple[float, ...]:
 def mean_centroid_distance(indices, positions, rotations, dims, camera_pos) -> float:
     """Mean distance from `camera_pos` of the centroids of primitives given per shape by index,
     origin, Euler rotation (degrees) and dims."""
-    c = [np.asarray(p, float) - centroid_offset(i, d, euler_matrix(r))
-         for i, p, r, d in zip(indices, positions, rotations, dims)]
+    c = [centroid(i, p, r, d) for i, p, r, d in zip(indices, positions, rotations, dims)]
     return float(np.mean(np.linalg.norm(np.asarray(c) - np.asarray(camera_pos, float), axis=1)))
 
 

@@ -96,10 +96,12 @@ def in_camera_frame(scene: Scene, camera: Camera) -> Scene:
     another camera the prediction is compared in that camera's frame."""
     from ..dataset.sampling import euler_from_matrix
     from ..scene import Light, euler_matrix
+    def frame(cam):                  # camera-to-world rotation: columns right, up, forward
+        f, r, u = cam.basis()
+        return np.stack([r, u, f], 1)
+
     src, dst = scene.camera, camera
-    bs = np.stack([src.basis()[1], src.basis()[2], src.basis()[0]], 1)   # columns r, u, f
-    bd = np.stack([dst.basis()[1], dst.basis()[2], dst.basis()[0]], 1)
-    m = bd @ bs.T
+    m = frame(dst) @ frame(src).T
     cs, cd = np.asarray(src.position, float), np.asarray(dst.position, float)
     shapes = [s.copy(position=tuple(float(v) for v in cd + m @ (np.asarray(s.position, float) - cs)),
                      rotation=euler_from_matrix(m @ euler_matrix(s.rotation)))
