@@ -273,9 +273,9 @@ def goals(results: dict) -> str:
         m = max(rows, key=lambda k: float(k.split()[-1].rstrip("s")))
         return rows[m].get(key, math.nan), m
 
-    one_iou, one_m = refined("1 shape", "vol_iou")
+    _, one_m = refined("1 shape", "vol_iou")
     one_t, _ = refined("1 shape", "time_median")
-    ops_iou, ops_m = refined("2-4 with ops", "vol_iou")
+    _, ops_m = refined("2-4 with ops", "vol_iou")
     nerf = {m: v for m, v in results.get("2-4 with ops", {}).items() if m.startswith("NeRF")}
     cnn_novel = get("2-4 with ops", "CNN", "novel_iou")
     cnn_time = get("2-4 with ops", "CNN", "time_median")
@@ -286,13 +286,11 @@ def goals(results: dict) -> str:
         nerf_line = (f"best NeRF ({best}): novel-view IoU {_fmt(nerf[best]['novel_iou'])} in "
                      f"{nerf[best]['time_median']:.1f} s; CNN: {_fmt(cnn_novel)} in {cnn_time:.3f} s; "
                      f"NeRF runs the CNN matches or beats: {', '.join(better) or 'none'}")
-    def vol(stratum, value, method_key=None):
-        """The vol IoU, the same fit's at the true depth, and the stratum's single-view ceiling."""
-        true = (get(stratum, method_key, "vol_iou_true_depth") if method_key
-                else math.nan)
-        ceil = get(stratum, CEILING_ROWS[1], "vol_iou")
-        return (f"{_fmt(value)} (at the true depth {_fmt(true)}; single-view ceiling "
-                f"{_fmt(ceil)})")
+    def vol(stratum, method):
+        """A method's vol IoU, the same fit's at the true depth, and the single-view ceiling."""
+        return (f"{_fmt(get(stratum, method, 'vol_iou'))} (at the true depth "
+                f"{_fmt(get(stratum, method, 'vol_iou_true_depth'))}; single-view ceiling "
+                f"{_fmt(get(stratum, CEILING_ROWS[1], 'vol_iou'))})")
 
     one_type_ref, _ = refined("1 shape", "type_acc")
     same = next((v for m, v in results.get("1 shape", {}).items() if m.startswith("CNN (same")), {})
@@ -301,9 +299,9 @@ def goals(results: dict) -> str:
          f"{_fmt(get('1 shape', 'CNN', 'type_acc'))} (refined: {_fmt(one_type_ref)} on "
          f"{same.get('n', '-')} scenes where the CNN alone has {_fmt(same.get('type_acc'))})"),
         ("1 shape: vol IoU >= 0.85 within 2 s",
-         vol("1 shape", one_iou, one_m) + f", {one_m}, median {_fmt(one_t, 2)} s"),
-        ("2-4 with ops: vol IoU >= 0.70 from the CNN", vol("2-4 with ops", get("2-4 with ops", "CNN", "vol_iou"), "CNN")),
-        ("2-4 with ops: vol IoU >= 0.85 refined", vol("2-4 with ops", ops_iou, ops_m) + f", {ops_m}"),
+         vol("1 shape", one_m) + f", {one_m}, median {_fmt(one_t, 2)} s"),
+        ("2-4 with ops: vol IoU >= 0.70 from the CNN", vol("2-4 with ops", "CNN")),
+        ("2-4 with ops: vol IoU >= 0.85 refined", vol("2-4 with ops", ops_m) + f", {ops_m}"),
         ("2-4 with ops: exact count >= 0.80",
          f"{_fmt(get('2-4 with ops', 'CNN', 'count_exact'))} (count of the shapes the image "
          f"shows: {_fmt(get('2-4 with ops', 'CNN', 'count_shown'))})"),

@@ -7,8 +7,9 @@ the shapes the image shows (two shapes of nearly the same hue make one cluster, 
 a lower bound: on 120 held-out 2-4-shape scenes it never counted more shapes than the image
 shows, and counted exactly that number on 70-80% of them). Dropping unsure slots beyond the
 count when the image has one hue was tried (fresh seeds 8001-8004, 150 scenes each): shown
-count +0.01-0.03, exact count -0.01, vol IoU -0.001: within noise, not kept. Images whose object is not flat
-and saturated (photos, heavy noise) give no clusters (``flat_coloured``): the CNN alone decides.
+count +0.01-0.03, exact count -0.01, vol IoU -0.001: within noise, not kept. Images whose
+object is not flat and saturated (photos, heavy noise) give no clusters (``flat_coloured``):
+the CNN alone decides.
 """
 from __future__ import annotations
 

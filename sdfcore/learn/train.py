@@ -237,8 +237,7 @@ def warm_start(model, path) -> int:
         raise ValueError(f"init_weights {path}: no tensor matches the model")
     key = "mlp.1.weight"
     if key in state and key in own and key not in match:
-        grown = _resample_linear(state[key], own[key].shape, model.features[-1][0].out_channels
-                                 if hasattr(model.features[-1][0], "out_channels") else None)
+        grown = _resample_linear(state[key], own[key].shape, model.features[-1][0].out_channels)
         if grown is not None:
             match[key] = grown
     own.update(match)
@@ -251,7 +250,7 @@ def _resample_linear(w, shape, channels):
     weight composed with area resampling from s' x s' to s x s, so on a feature map that is
     the s x s one enlarged the layer computes what it did before."""
     import torch
-    if channels is None or w.shape[0] != shape[0]:
+    if w.shape[0] != shape[0]:
         return None
     s_old = int(round((w.shape[1] / channels) ** 0.5))
     s_new = int(round((shape[1] / channels) ** 0.5))
@@ -341,9 +340,6 @@ def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=No
         if step % cfg.checkpoint_every == 0 or step == cfg.steps:
             history.append({"step": step, "val": evaluate_loss(model, crops, descs, targets,
                                                                val_idx, types)})
-            # plain numbers only, so resuming can load it with weights_only=True (no pickle)
-            history = [{k: float(v) if isinstance(v, (np.floating, np.integer)) else v
-                        for k, v in h.items()} for h in history]
             torch.save({"model": model.state_dict(), "opt": opt.state_dict(),
                         "sched": sched.state_dict(), "step": step, "history": history,
                         "types": list(types)}, ckpt)
