@@ -29,6 +29,7 @@ class Slot:
     lo: float = 0.0               # valid range, inclusive
     hi: float = BIG
     gen: Optional[tuple[float, float]] = None   # original generator's Random.Range, if any
+    whole: bool = False           # the formula floors it to a whole number (a step count): no gradient
 
     @property
     def index(self) -> int:
@@ -73,8 +74,8 @@ def _unbounded(_d):
     return (-INF, -INF, -INF), (INF, INF, INF)
 
 
-def S(key, label, default, lo=0.0, hi=BIG, gen=None) -> Slot:
-    return Slot(key, label, default, lo, hi, gen)
+def S(key, label, default, lo=0.0, hi=BIG, gen=None, whole=False) -> Slot:
+    return Slot(key, label, default, lo, hi, gen, whole)
 
 
 POS = 1e-3          # lower limit of a slot that must stay positive (radii, sizes, lengths)
@@ -242,7 +243,8 @@ PRIMITIVES: tuple[Primitive, ...] = (
               "unsigned", lambda d: _span(d, ((0, 1, 2), (3, 4, 5), (6, 7, 8), (9, 10, 11)), 1e-3),
               note="vertices in order; drawn as triangles (A, B, C) and (A, C, D)"),
     Primitive(29, "Fractal", "sdFractal",
-              (S("a", "iterations", 4.0, 1.0, 12.0), S("b", "scale", 2.0, 1.05, 4.0), S("c", "offset (size)", 2.0, POS)),
+              (S("a", "iterations", 4.0, 1.0, 12.0, whole=True), S("b", "scale", 2.0, 1.05, 4.0),
+               S("c", "offset (size)", 2.0, POS)),
               "bound", lambda d: _sym(d[2], d[2], d[2]),
               note="Sierpinski tetrahedron by the tetrahedral KIFS fold; a floored to 1..12"),
     Primitive(30, "Tesseract", "sdTesseract",
@@ -315,7 +317,7 @@ PRIMITIVES: tuple[Primitive, ...] = (
               "bound", lambda d: _sym(*(max(d[0], d[1]),) * 3),
               note="three orthogonal bars; a union, so exact outside and a bound inside"),
     Primitive(47, "Menger", "sdMenger",
-              (S("a", "half-size", 2.0, POS), S("b", "iterations", 3.0, 1.0, 6.0)),
+              (S("a", "half-size", 2.0, POS), S("b", "iterations", 3.0, 1.0, 6.0, whole=True)),
               "bound", lambda d: _sym(d[0], d[0], d[0]), note="Menger sponge; b floored to 1..6"),
 )
 

@@ -256,21 +256,113 @@ def test_mixed_chain_glsl_matches_torch(gl_eval):
     assert np.mean(np.max(np.abs(c_gl - c_t), axis=1) < 1e-4) > 0.99
 
 
+# --- gradients: every parameter the refinement moves reaches the distance, correctly -------
+
+FD_EPS = 1e-6        # central differences in float64: truncation and rounding both ~1e-10
+FD_TOL = 1e-6        # |autograd - difference| <= FD_TOL * (1 + |autograd|)
+
+
+def _slot_args(p: prims.Primitive, dims, n: int, key: str):
+    """Each slot as an (n,) float64 tensor (one copy per point, so the gradient is per point)."""
+    args = [torch.full((n,), float(dims[s.index]), dtype=torch.float64) for s in p.slots]
+    k = [s.key for s in p.slots].index(key)
+    return args, k
+
+
+@pytest.mark.parametrize("p", prims.PRIMITIVES, ids=IDS)
+def test_every_slot_has_a_gradient_that_matches_finite_differences(p):
+    """Per point: d(distance)/d(slot) by autograd equals the central difference, and it is not
+    zero everywhere (the probe set reaches what the slot moves). A slot whose gradient were
+    detached, or dropped by a clamp the value does not have, fails here. Slots the formula floors
+    to a whole number (Slot.whole: iteration counts) have no gradient by design and are skipped."""
+    dims = list(shape_cases(p)[1].dims)
+    lo, hi = local_box(p, dims)
+    pts = torch.tensor(sample_box(lo, hi, 2000, np.random.default_rng(300 + p.index), margin=0.25))
+    fn = getattr(sdf_torch, p.fn)
+    for s in p.slots:
+        if s.whole:
+            continue
+        args, k = _slot_args(p, dims, len(pts), s.key)
+        args[k].requires_grad_(True)
+        out = fn(pts, *args).sum()
+        # a slot the graph lost entirely (detached everywhere) has gradient 0
+        g = torch.autograd.grad(out, args[k])[0] if out.requires_grad else torch.zeros_like(args[k])
+        eps = FD_EPS * max(1.0, abs(dims[s.index]))
+        with torch.no_grad():
+            up = [a.detach().clone() for a in args]
+            down = [a.detach().clone() for a in args]
+            up[k] += eps
+            down[k] -= eps
+            fd = (fn(pts, *up) - fn(pts, *down)) / (2 * eps)
+        agree = (torch.abs(fd - g) <= FD_TOL * (1 + torch.abs(g))).double().mean().item()
+        reached = (torch.abs(g) > 1e-6).double().mean().item()
+        assert agree >= 0.995, f"{p.name} slot {s.key} ({s.label}): autograd != difference at {1 - agree:.1%}"
+        assert reached >= 0.01, f"{p.name} slot {s.key} ({s.label}): gradient 0 at {1 - reached:.1%} of points"
+
+
+def _rotation_invariant(p: prims.Primitive, dims, pts: np.ndarray) -> bool:
+    """The primitive's distance is unchanged under a generic rotation about its origin."""
+    r = Shape(index=p.index, rotation=(37.0, -71.0, 113.0)).rotation_matrix()
+    f = _torch_fn(p, dims)
+    with torch.no_grad():
+        a, b = f(torch.tensor(pts)), f(torch.tensor(pts @ r.T))
+    return bool(torch.allclose(a, b, atol=1e-9))
+
+
 @pytest.mark.parametrize("p", prims.PRIMITIVES, ids=IDS)
 def test_gradients_reach_every_parameter_and_are_finite(p):
-    """The image-to-model refinement differentiates distances and colours by every parameter."""
+    """The image-to-model refinement differentiates distances and colours by every parameter of
+    SceneTensors. Through evaluate_tensors, with the shape smoothly blended into a sphere placed
+    at its box's corner: every used dimension slot (bar whole-number ones), every position and
+    rotation component, the blend and the colour get a finite gradient equal to the central
+    difference of the summed distance (colour: summed colour); each used slot, the position,
+    the blend and the colour a non-zero one, the rotation too unless the primitive is
+    rotation-invariant (the sphere)."""
     from sdfcore.evaluate import SceneTensors, evaluate_tensors
     shape = shape_cases(p)[1].copy(blend=0.3)
-    scene = Scene(shapes=[Shape.of(2, slots={"a": 0.5}, position=(4, 4, 4)), shape])
-    st = SceneTensors.from_scene(scene, dtype=torch.float64, requires_grad=True)
     lo, hi = local_box(p, shape.dims)
-    local = np.concatenate([sample_box(lo, hi, 500, np.random.default_rng(p.index)),
-                            special_points(shape.dims)])
-    pts = torch.tensor(local @ shape.rotation_matrix().T + shape.position)
-    d, rgb = evaluate_tensors(st, pts)
+    rot = shape.rotation_matrix()
+    corner = hi @ rot.T + shape.position
+    scene = Scene(shapes=[Shape.of(2, slots={"a": 0.5}, position=tuple(corner)), shape])
+    local = sample_box(lo, hi, 500, np.random.default_rng(p.index))
+    pts = torch.tensor(local @ rot.T + shape.position)
+    special = torch.tensor(special_points(shape.dims) @ rot.T + shape.position)
+
+    st = SceneTensors.from_scene(scene, dtype=torch.float64, requires_grad=True)
+    d, rgb = evaluate_tensors(st, torch.cat([pts, special]))
     (d.sum() + rgb.sum()).backward()
     for t in st.parameters():
         assert t.grad is not None and torch.all(torch.isfinite(t.grad)), p.name
-    used = [s.index for s in p.slots]
-    assert torch.any(st.dims.grad[1, used] != 0), f"{p.name}: no gradient reaches its dimensions"
-    assert torch.any(st.position.grad[1] != 0)
+
+    def summed(which: str, field: str, index, delta: float) -> float:
+        """Summed distance (or colour) over the random points with one parameter moved."""
+        moved = SceneTensors.from_scene(scene, dtype=torch.float64)
+        with torch.no_grad():
+            getattr(moved, field)[index] += delta
+            dd, cc = evaluate_tensors(moved, pts)
+        return float(cc.sum() if which == "colour" else dd.sum())
+
+    def grad_of(which: str, field: str, index) -> float:
+        st = SceneTensors.from_scene(scene, dtype=torch.float64, requires_grad=True)
+        dd, cc = evaluate_tensors(st, pts)
+        (cc.sum() if which == "colour" else dd.sum()).backward()
+        return float(getattr(st, field).grad[index])
+
+    def check(which, field, index, eps, what):
+        ad = grad_of(which, field, index)
+        fd = (summed(which, field, index, eps) - summed(which, field, index, -eps)) / (2 * eps)
+        assert abs(ad - fd) <= 1e-5 * (1 + abs(ad)), f"{p.name} {what}: autograd {ad} difference {fd}"
+        return ad
+
+    for s in p.slots:
+        if not s.whole:
+            g = check("distance", "dims", (1, s.index), FD_EPS * max(1.0, abs(shape.dims[s.index])),
+                      f"slot {s.key} ({s.label})")
+            assert g != 0.0, f"{p.name}: no gradient reaches slot {s.key} ({s.label})"
+    g_pos = [check("distance", "position", (1, j), FD_EPS, f"position {j}") for j in range(3)]
+    assert any(g_pos), f"{p.name}: no gradient reaches the position"
+    g_rot = [check("distance", "rotation", (1, j), 1e-5, f"rotation {j}") for j in range(3)]
+    assert any(g_rot) or _rotation_invariant(p, shape.dims, local), f"{p.name}: no gradient reaches the rotation"
+    assert check("distance", "blend", 1, FD_EPS, "blend") != 0.0, f"{p.name}: no gradient reaches the blend"
+    g_rgb = [check("colour", "rgb", (1, j), FD_EPS, f"colour {j}") for j in range(3)]
+    assert all(g_rgb), f"{p.name}: no gradient reaches the colour"
