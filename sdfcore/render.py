@@ -119,6 +119,10 @@ class Renderer:
         self._good_key: str | None = None
         self._good_scene: Scene | None = None
         self.error: str | None = None
+        # which pipeline drew the last frame: "deferred" (one draw per shape) or "single" (the
+        # one-pass shader); None before the first. Tests assert it, so a comparison of the two
+        # paths cannot silently compare the single pass with itself.
+        self.last_pipeline: str | None = None
         self._fbos: dict[tuple[int, int], tuple] = {}
         self._vao_cache: dict[int, object] = {}
         self.compiles = 0
@@ -223,6 +227,7 @@ class Renderer:
             boxes, spheres = geometry
             try:
                 self._draw_deferred(scene, fbo, width, height, spheres, boxes)
+                self.last_pipeline = "deferred"
                 return scene
             except ShaderError as e:
                 failed = str(e)
@@ -234,6 +239,7 @@ class Renderer:
         fbo.use()
         fbo.viewport = (0, 0, width, height)
         self.vao_for(prog).render(vertices=3)
+        self.last_pipeline = "single"
         if ubo is not None:
             ubo.release()
         return scene

@@ -50,9 +50,22 @@ def overlapping() -> Scene:
     return Scene(shapes, camera=Camera(position=(4, 3, -6)))
 
 
+def drawn(renderer, scene, width, height, pipeline):
+    """renderer.render, checking which pipeline drew the frame: a "deferred" picture compared
+    with the single pass must really come from the deferred path."""
+    res = renderer.render(scene, width, height)
+    assert renderer.last_pipeline == pipeline, (
+        f"expected the {pipeline} pipeline, {renderer.last_pipeline} drew (error: {renderer.error})")
+    return res
+
+
+def single_pass(gl_ctx, scene, width, height):
+    return drawn(Renderer(gl_ctx, cull=False, deferred=False), scene, width, height, "single")
+
+
 def compare(gl_ctx, scene, size=(240, 160), lighting_scale=1):
-    single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, *size)
-    deferred = Renderer(gl_ctx, deferred=True, lighting_scale=lighting_scale).render(scene, *size)
+    single = single_pass(gl_ctx, scene, *size)
+    deferred = drawn(Renderer(gl_ctx, deferred=True, lighting_scale=lighting_scale), scene, *size, "deferred")
     both = single.mask & deferred.mask
     diff = np.abs(single.colour.astype(int) - deferred.colour.astype(int)).max(-1)
     return single, deferred, both, diff
@@ -88,14 +101,14 @@ def test_half_resolution_lighting_keeps_the_picture(gl_ctx, make, over8, over24)
     lit); the overlapping shapes 1.7% (0.9%)."""
     scene = make()
     w, h = 480, 270
-    full = Renderer(gl_ctx, deferred=True, lighting_scale=1).render(scene, w, h)
-    half = Renderer(gl_ctx, deferred=True, lighting_scale=2).render(scene, w, h)
+    full = drawn(Renderer(gl_ctx, deferred=True, lighting_scale=1), scene, w, h, "deferred")
+    half = drawn(Renderer(gl_ctx, deferred=True, lighting_scale=2), scene, w, h, "deferred")
     assert np.array_equal(full.mask, half.mask) and np.array_equal(full.shape_id, half.shape_id)
     assert np.array_equal(full.depth, half.depth)
     sample = ((np.arange(h)[::-1] % 2 == 0)[:, None] & (np.arange(w) % 2 == 0)[None, :])
     assert np.array_equal(full.colour[sample], half.colour[sample])
     assert not np.array_equal(full.colour, half.colour)      # the others are interpolated
-    single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, w, h)
+    single = single_pass(gl_ctx, scene, w, h)
     diff = np.abs(single.colour.astype(int) - half.colour.astype(int)).max(-1)
     hits = single.mask.sum()
     assert (diff > 8).sum() < over8 * hits and (diff > 24).sum() < over24 * hits
@@ -106,9 +119,9 @@ def test_deferred_pixels_repeat_and_ids_count_visible_shapes(gl_ctx):
     scene = overlapping()
     scene.shapes[1].visible = False
     r = Renderer(gl_ctx, deferred=True)
-    a, b = r.render(scene, 120, 80), r.render(scene, 120, 80)
+    a, b = drawn(r, scene, 120, 80, "deferred"), drawn(r, scene, 120, 80, "deferred")
     assert np.array_equal(a.colour, b.colour) and np.array_equal(a.depth, b.depth)
-    single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, 120, 80)
+    single = single_pass(gl_ctx, scene, 120, 80)
     both = a.mask & single.mask
     assert set(np.unique(a.shape_id)) == set(np.unique(single.shape_id))
     assert (a.shape_id != single.shape_id)[both].sum() <= 2
@@ -118,11 +131,11 @@ def test_lighting_switches_reach_the_deferred_picture(gl_ctx):
     scene = Scene([Shape.of(13, slots={"a": 1.0}, position=(0, 1.2, 0)),
                    Shape.of(0, slots={"a": 3.0, "b": 0.2}, position=(0, -0.2, 0))])
     r = Renderer(gl_ctx, deferred=True)
-    full = r.render(scene, 128, 128).colour.astype(int)
+    full = drawn(r, scene, 128, 128, "deferred").colour.astype(int)
     scene.settings.shadows = False
-    no_shadow = r.render(scene, 128, 128).colour.astype(int)
+    no_shadow = drawn(r, scene, 128, 128, "deferred").colour.astype(int)
     scene.settings.ambient_occlusion = False
-    plain = r.render(scene, 128, 128).colour.astype(int)
+    plain = drawn(r, scene, 128, 128, "deferred").colour.astype(int)
     assert (np.abs(full - no_shadow).sum(-1) > 30).sum() > 50       # the cast shadow
     assert (np.abs(no_shadow - plain).sum(-1) > 6).sum() > 20        # the contact occlusion
 
@@ -137,9 +150,9 @@ def test_scenes_the_deferred_path_cannot_draw_exactly_take_the_single_pass(gl_ct
     else:
         scene.shapes[4].op = Op.SUBTRACT if change == "subtract" else Op.INTERSECT
     assert not deferred_codegen.deferred_eligible(scene)
-    single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, 96, 64)
-    default = Renderer(gl_ctx, cull=False).render(scene, 96, 64)
-    assert np.array_equal(single.colour, default.colour)
+    single = single_pass(gl_ctx, scene, 96, 64)
+    asked = drawn(Renderer(gl_ctx, cull=False, deferred=True), scene, 96, 64, "single")
+    assert np.array_equal(single.colour, asked.colour)
 
 
 def test_eligibility_ignores_hidden_shapes(gl_ctx):
@@ -151,24 +164,24 @@ def test_eligibility_ignores_hidden_shapes(gl_ctx):
     assert deferred_codegen.deferred_eligible(scene)
     empty = Scene([])
     assert deferred_codegen.deferred_eligible(empty)                 # the sky pass alone
-    sky = Renderer(gl_ctx, deferred=True).render(empty, 40, 30)
-    assert np.array_equal(sky.colour, Renderer(gl_ctx, deferred=False).render(empty, 40, 30).colour)
+    sky = drawn(Renderer(gl_ctx, deferred=True), empty, 40, 30, "deferred")
+    assert np.array_equal(sky.colour, drawn(Renderer(gl_ctx, deferred=False), empty, 40, 30, "single").colour)
     assert not sky.mask.any()
 
 
 def test_a_drag_uploads_uniforms_and_compiles_nothing(gl_ctx):
     r = Renderer(gl_ctx, deferred=True)
     scene = lattice(2, spacing=2.5)
-    before = r.render(scene, 160, 120)
+    before = drawn(r, scene, 160, 120, "deferred")
     compiled = r.compiles
     ys, xs = np.nonzero(before.shape_id == 0)
     scene.shapes[0] = scene.shapes[0].copy(position=(0.0, 3.5, 0.0))    # up and to the middle
     scene.camera = Camera(position=(8.0, 5.0, -9.0))
-    after = r.render(scene, 160, 120)
+    after = drawn(r, scene, 160, 120, "deferred")
     assert r.compiles == compiled
     ys2, xs2 = np.nonzero(after.shape_id == 0)
     assert ys2.mean() < ys.mean() - 10                                   # it moved up the image
-    single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, 160, 120)
+    single = single_pass(gl_ctx, scene, 160, 120)
     assert (single.mask != after.mask).sum() <= 4
 
 
@@ -176,13 +189,14 @@ def test_bands_drawn_through_a_scissor_make_the_whole_picture(gl_ctx):
     scene = lattice(2, spacing=2.5)
     r = Renderer(gl_ctx, deferred=True)
     w, h = 120, 90
-    whole = r.render(scene, w, h)
+    whole = drawn(r, scene, w, h, "deferred")
     fbo, colour, data = r._fbo(w, h)
     fbo.scissor = None
     fbo.clear(0.0, 0.0, 0.0, 0.0)
     for y0, y1 in ((0, 30), (30, 61), (61, 90)):
         fbo.scissor = (0, y0, w, y1 - y0)
         r.draw(scene, fbo, w, h)
+        assert r.last_pipeline == "deferred"
     fbo.scissor = None
     banded = np.frombuffer(colour.read(), np.uint8).reshape(h, w, 4)[::-1, :, :3]
     assert np.array_equal(banded, whole.colour)
@@ -195,8 +209,8 @@ def test_a_deferred_compile_failure_falls_back_to_the_single_pass(gl_ctx, monkey
                         lambda *a, **k: real(*a, **k).replace("void main() {", "void main() { oops;"))
     r = Renderer(gl_ctx, deferred=True)
     res = r.render(scene, 96, 64)
-    assert r.error is not None and "oops" in r.error
-    single = Renderer(gl_ctx, cull=False, deferred=False).render(scene, 96, 64)
+    assert r.error is not None and "oops" in r.error and r.last_pipeline == "single"
+    single = single_pass(gl_ctx, scene, 96, 64)
     assert np.array_equal(res.colour, single.colour)
 
 
@@ -306,10 +320,10 @@ def test_a_smaller_frame_after_a_larger_one_is_the_same_picture(gl_ctx):
     the lighting samples a larger frame left beyond its edge."""
     scene = lattice(2, spacing=2.5)
     used = Renderer(gl_ctx, deferred=True, lighting_scale=2)
-    used.render(scene, 321, 201)
+    drawn(used, scene, 321, 201, "deferred")
     scene.camera = Camera(position=(0.5, 0.5, -3.5), target=(-1.25, -1.25, 1.25))   # shapes at the edges
-    small = used.render(scene, 160, 100)
-    fresh = Renderer(gl_ctx, deferred=True, lighting_scale=2).render(scene, 160, 100)
+    small = drawn(used, scene, 160, 100, "deferred")
+    fresh = drawn(Renderer(gl_ctx, deferred=True, lighting_scale=2), scene, 160, 100, "deferred")
     assert small.mask[:, -1].sum() > 10 and small.mask[0].sum() > 10
     assert np.array_equal(small.colour, fresh.colour)
 
