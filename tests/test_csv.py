@@ -130,25 +130,72 @@ def test_missing_file_and_binary_file(tmp_path):
         csvio.read_scenes(bad)
 
 
+def _same_scenes(a: dict, b: dict) -> bool:
+    return list(a) == list(b) and all(a[n].shapes == b[n].shapes and a[n].camera == b[n].camera
+                                      for n in a)
+
+
 @settings(max_examples=300, deadline=None)
-@given(st.text(max_size=400))
-def test_fuzzed_text_never_escapes_as_anything_but_scene_error(text):
+@given(st.one_of(st.text(max_size=400),
+                 st.builds(lambda body: HEADER + "\n" + body, st.text(max_size=300)),
+                 st.builds(lambda cells: HEADER + ",blend\n" + ",".join(cells), st.lists(
+                     st.one_of(st.sampled_from(["0", "1", "2", "0.5", "x.png", "", "nan", '"']),
+                               st.text(max_size=4)), min_size=20, max_size=27))))
+def test_fuzzed_text_is_rejected_with_scene_error_or_read_whole(text):
+    """Any text, with the real header in front two times out of three (so the row reader, not
+    only the header check, meets it): parse raises SceneError and nothing else, or what it
+    accepts validates and writes back to text that reads to the same scenes."""
     try:
         scenes = csvio.parse(text)
-    except SceneError:
+    except SceneError as e:
+        assert str(e)
         return
     for sc in scenes.values():
         sc.validate()
+    assert _same_scenes(csvio.parse(csvio.format_scenes(scenes)), scenes)
 
 
-@settings(max_examples=150, deadline=None)
-@given(st.lists(st.sampled_from(["2", "-1", "x", "", "nan", "1e400", "0.5", "3", '"', ",", "13"]),
-                min_size=24, max_size=26))
-def test_fuzzed_rows_with_the_right_header(cells):
+JUNK = ["2", "-1", "x", "", "nan", "1e400", "0.5", "3", "13", '"', ","]
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(shapes(), st.lists(st.tuples(st.integers(0, 40), st.sampled_from(JUNK)), max_size=3))
+def test_fuzzed_cells_of_a_valid_row(shape, edits):
+    """A valid row (any primitive, written by format_scenes) with up to three cells replaced by
+    junk. Unchanged, it reads back exactly. Changed, it is either accepted, and then the shape
+    holds exactly the numbers its cells say (read back through the writer, cell by cell), or
+    rejected by a SceneError that names row 1 and a changed cell's column: a slot column may
+    also be blamed when the shape index changed (the new type's ranges), and where a junk ','
+    or '"' moved the field boundaries, any SceneError will do."""
+    text = csvio.format_scenes({"x.png": Scene([shape])})
+    header, row = (line.split(",") for line in text.splitlines())
+    cells = list(row)
+    for k, junk in edits:
+        cells[k % len(cells)] = junk
+    changed = {header[i] for i in range(len(cells)) if cells[i] != row[i]}
+    structural = any(c in ('"', ",") for c in cells)
     try:
-        csvio.parse(HEADER + "\n" + ",".join(cells) + "\n")
-    except SceneError:
-        pass
+        back = csvio.parse(",".join(header) + "\n" + ",".join(cells) + "\n")
+    except SceneError as e:
+        assert changed, f"an unchanged valid row was rejected: {e}"
+        if not structural:
+            blamed = changed | (set(prims.SLOT_KEYS) if "shape" in changed else set())
+            assert e.row == 1 and e.column in blamed, (str(e), changed)
+        return
+    (name, scene), = back.items()
+    (got,) = scene.shapes
+    cell = dict(zip(header, cells))
+    num = {c: float(cell[c]) for c in header if c not in ("filename", "visible", "blend")}
+    num["blend"] = float(cell["blend"] or 0)          # an empty blend means 0
+    assert name == cell["filename"].strip()
+    assert (got.index, int(got.op), got.blend) == (num["shape"], num["operation"], num["blend"])
+    assert got.dims == tuple(num[k] for k in prims.SLOT_KEYS)
+    assert got.hsv == (num["hue"], num["sat"], num["val"])
+    assert got.rotation == tuple(num["rot_" + a] for a in "xyz")
+    assert got.position == tuple(num["pos_" + a] for a in "xyz")
+    assert got.visible == (cell.get("visible", "1") != "0")
+    if not changed:
+        assert got == shape
 
 
 def test_failed_save_keeps_the_old_file(tmp_path, monkeypatch):
