@@ -5,6 +5,10 @@ predict, dataset generation, a high-resolution render). Jobs run one at a time o
 worker thread, so a GL context a job creates (EGL, via ``sdfcore.render.gl_context``) stays
 current on that thread; the window's own context stays on the UI thread. ``poll()`` runs the
 finished jobs' callbacks on the UI thread.
+
+A job that can end early with a usable result (image to model's "until I stop it") also has a
+``stop`` event, which is not a cancel: cancel discards the result, stop keeps the best so far.
+``Latest`` carries a job's intermediate results (a live preview) to the UI thread.
 """
 from __future__ import annotations
 
@@ -31,6 +35,7 @@ class Job:
     result: Any = None
     error: Optional[str] = None
     cancel_token: CancelToken = field(default_factory=CancelToken)
+    stop: Optional[threading.Event] = None      # set: finish now and keep the best result so far
     started: float = 0.0
     finished: float = 0.0
     _delivered: bool = False
@@ -58,8 +63,8 @@ class JobRunner:
         self._queue: "queue.Queue[Job]" = queue.Queue()
         self._thread: Optional[threading.Thread] = None
 
-    def submit(self, name: str, fn, on_done=None) -> Job:
-        job = Job(name, fn, on_done)
+    def submit(self, name: str, fn, on_done=None, stop: Optional[threading.Event] = None) -> Job:
+        job = Job(name, fn, on_done, stop=stop)
         self.jobs.append(job)
         self._queue.put(job)
         if self._thread is None or not self._thread.is_alive():
@@ -111,3 +116,28 @@ class JobRunner:
 
     def clear_finished(self) -> None:
         self.jobs = [j for j in self.jobs if j.active or not j._delivered]
+
+
+class Latest:
+    """The newest value a worker thread offers, taken by the UI thread once per frame.
+
+    Only the newest counts (a preview a frame never showed is stale), so one slot under a lock
+    is enough: the worker never waits for the UI, and the UI never sees a half-written value."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._value: Any = None
+        self._fresh = False
+        self.offered = 0                 # how many values were offered in all (tests, status)
+
+    def offer(self, value) -> None:
+        with self._lock:
+            self._value, self._fresh = value, True
+            self.offered += 1
+
+    def take(self):
+        """The value offered since the last take, or None."""
+        with self._lock:
+            value, fresh = self._value, self._fresh
+            self._value, self._fresh = None, False
+        return value if fresh else None

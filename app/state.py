@@ -56,12 +56,16 @@ class EditorState:
         self.pending_action = None           # what runs after the guard (None: quit)
         self.recovery_offer: Optional[Path] = None
         self.screenshot_request: Optional[str] = None
-        self.image_overlay = None            # (image HxWx3 uint8, mask HxW bool, info) from predict
+        self.image_overlay = None            # the input picture and confidence of image to model
+        self.image_run = None                # the image-to-model run in flight (its .job), if any
+        # (document shapes, selection) while a live preview's shapes are shown instead
+        self.preview_before: Optional[tuple[list[Shape], Optional[int]]] = None
         self.images: list[str] = []          # every image the open file holds (a dataset CSV: many)
         self.image: Optional[str] = None     # which of them is being edited
 
     # --- scene edits ------------------------------------------------------------------------
     def push(self, cmd: Command, continuous: bool = False) -> None:
+        self.end_preview()                   # a command edits the document, never a preview
         try:
             self.history.push(self, cmd, continuous)
         except (IndexError, SceneError, ValueError) as e:
@@ -70,12 +74,14 @@ class EditorState:
         self.revision += 1
 
     def undo(self) -> None:
+        self.end_preview()
         cmd = self.history.undo(self)
         if cmd:
             self.revision += 1
             self.status = f"undo {cmd.label}"
 
     def redo(self) -> None:
+        self.end_preview()
         cmd = self.history.redo(self)
         if cmd:
             self.revision += 1
@@ -88,6 +94,10 @@ class EditorState:
         return self.scene.shapes[self.selection]
 
     def select(self, index: Optional[int]) -> None:
+        if self.preview_before is not None and index is not None:
+            # a preview's shapes are not the document's: editing one would edit another shape
+            self.status = "live preview: Stop the image-to-model job (or wait) to edit its shapes"
+            return
         if index is not None and not 0 <= index < len(self.scene.shapes):
             index = None
         if index != self.selection:
@@ -130,6 +140,7 @@ class EditorState:
 
     def edit_shape(self, i: int, /, key: str = "", continuous: bool = False, **changes) -> None:
         """Change fields of shape `i` (position, rotation, dims, hsv, op, blend, index...)."""
+        self.end_preview()                   # `i` and `before` are the document's shape
         before = self.scene.shapes[i]
         after = before.copy(**changes)
         if after == before:
@@ -160,6 +171,31 @@ class EditorState:
     def end_drag(self) -> None:
         self.history.seal()
 
+    # --- live preview (image to model) -------------------------------------------------------
+    def show_preview(self, shapes) -> None:
+        """Show `shapes` in place of the document's, outside the history: a running fit's best
+        so far. Undo, save and autosave keep seeing the document (``document``)."""
+        if self.preview_before is None:
+            self.preview_before = (list(self.scene.shapes), self.selection)
+        self.scene.shapes[:] = [s.copy() for s in shapes]
+        self.selection = None
+        self.revision += 1
+
+    def end_preview(self) -> None:
+        """Put the document's own shapes back (no-op without a preview)."""
+        if self.preview_before is None:
+            return
+        self.scene.shapes[:], self.selection = self.preview_before
+        self.preview_before = None
+        self.revision += 1
+
+    @property
+    def document(self) -> Scene:
+        """The scene as its file holds it: without a live preview's shapes."""
+        if self.preview_before is None:
+            return self.scene
+        return replace(self.scene, shapes=list(self.preview_before[0]))
+
     # --- files ------------------------------------------------------------------------------
     @property
     def dirty(self) -> bool:
@@ -171,7 +207,14 @@ class EditorState:
         return f"{'*' if self.dirty else ''}{name} - SDFNet Studio"
 
     def replace_scene(self, scene: Scene, path: Optional[Path]) -> None:
-        """New or open: a fresh document; history starts over."""
+        """New or open: a fresh document; history starts over. What belonged to the previous
+        document goes with it: a running image-to-model job (its result would land in this
+        one), its preview, and the input picture and confidence banner beside the viewport."""
+        if self.image_run is not None:
+            self.image_run.job.cancel()
+            self.image_run = None
+        self.preview_before = None
+        self.image_overlay = None
         self.scene = scene
         self.path = Path(path) if path else None
         self.history.clear()
@@ -217,7 +260,7 @@ class EditorState:
         # also after a crash recovery, which knows the path but not the image list).
         keep_others = (self.image or self.scene.name) if same_file else None
         try:
-            files.save(target, self.scene, replace_image=keep_others)
+            files.save(target, self.document, replace_image=keep_others)
         except (SceneError, OSError) as e:
             self.error = f"Could not save {target}:\n{e}"
             return False
@@ -247,7 +290,7 @@ class EditorState:
         self.last_autosave = time.monotonic() if now is None else now
         try:
             if self.dirty:
-                files.write_recovery(self.state_dir, self.scene, self.path)
+                files.write_recovery(self.state_dir, self.document, self.path)
             else:
                 files.clear_recovery(self.state_dir)
         except (SceneError, OSError) as e:
