@@ -51,6 +51,7 @@ class EditorApp:
         self.features = panels.integrations.Features()
         self.rects: dict[str, tuple] = {}        # widget rectangles by name, see panels.mark
         self.select_tab: Optional[str] = None     # a Properties tab to bring to front next frame
+        self.predict_image = None     # None: sdfcore's predict_image; tests put a fake core here
 
     # --- the loop's questions ---------------------------------------------------------------
     def poke(self) -> None:
@@ -80,6 +81,7 @@ class EditorApp:
         io.display_size = self.size
         self._last = now
         self.dialogs.poll()
+        panels.image_to_model.poll(self.state, self)      # a running fit's newest scene, if any
         imgui.new_frame()
         panels.draw_all(self.state, self)
         self.dialogs.draw()
@@ -138,7 +140,7 @@ class EditorApp:
                 panels.menu.guarded(self.state, lambda p=p: self.open_file(p))
                 break
             if suffix in (".png", ".jpg", ".jpeg") and self.features.predict:
-                panels.integrations.start_predict(self.state, self, p)
+                panels.image_to_model.start_predict(self.state, self, p)
                 break
         self.poke()
 

@@ -15,8 +15,8 @@ def mark(app, key: str) -> None:
 
 
 # mark() comes first: the panels import it
-from . import (inspector, integrations, jobs_panel, menu, modals, outliner,  # noqa: E402
-               render_panel, shortcuts, viewport_panel)
+from . import (image_to_model, inspector, integrations, jobs_panel, menu, modals,  # noqa: E402
+               outliner, render_panel, shortcuts, viewport_panel)
 
 LEFT_WIDTH = 250
 RIGHT_WIDTH = 360
@@ -69,6 +69,7 @@ def draw_all(state, app) -> None:
     _status_bar(state, app, h)
     modals.draw(state, app)
     integrations.draw_dialogs(state, app)
+    image_to_model.draw_options(state, app)
 
 
 def _status_bar(state, app, h) -> None:

@@ -1,5 +1,5 @@
-"""Features owned by other modules, wired in as jobs: render to file, mesh export, image to
-model, dataset generation.
+"""Features owned by other modules, wired in as jobs: render to file, mesh export, dataset
+generation (image to model has its own module, ``image_to_model``).
 
 Each core function is imported inside its handler (torch loads only when a feature is used).
 Whether a module is installed is decided from its source text, without importing it, so the
@@ -81,7 +81,6 @@ def _dialogs(app):
             "render": Dialog(width=1920, height=1080, views=1, path=str(Path.cwd() / "render.png")),
             "mesh": Dialog(path=str(Path.cwd() / "scene.obj"), resolution=0, voxel=0.0, triangles=0,
                            sharp=False, report=True),
-            "predict": Dialog(refine_seconds=0.0, max_shapes=0),
         }
     return app.feature_dialogs
 
@@ -98,9 +97,11 @@ def _item(label, enabled, tooltip=""):
 def file_menu_items(state, app) -> None:
     if _item("Export mesh...", app.features.mesh, "marching cubes on the scene's distance field"):
         _dialogs(app)["mesh"].open = True
+    from . import image_to_model, mark
     if _item("Load image (image to model)...", app.features.predict,
              "predict a scene from a picture; the picture shows beside the viewport"):
-        app.dialogs.ask("open", "Load image", "image", lambda p: start_predict(state, app, p))
+        image_to_model.open_options(app)
+    mark(app, "file.load_image")
 
 
 def open_render_dialog(state, app) -> None:
@@ -136,7 +137,7 @@ def render_views(scene, path: str, width: int, height: int, views: int, progress
 
 
 def start_render(state, app, d) -> None:
-    scene = copy.deepcopy(state.scene)
+    scene = copy.deepcopy(state.document)    # not a live preview's shapes
     scene.camera = copy.deepcopy(state.view.camera)
     w, h, views, path = int(d.width), int(d.height), max(1, int(d.views)), d.path
 
@@ -150,7 +151,7 @@ def start_render(state, app, d) -> None:
 
 # --- mesh export -------------------------------------------------------------------------------
 def start_export(state, app, d) -> None:
-    scene = copy.deepcopy(state.scene)
+    scene = copy.deepcopy(state.document)    # not a live preview's shapes
     path = d.path
     kw = dict(resolution=int(d.resolution) or None, voxel=float(d.voxel) or None,
               triangles=int(d.triangles) or None, sharp=bool(d.sharp),
@@ -170,79 +171,6 @@ def start_export(state, app, d) -> None:
 
 def _short(v):
     return f"{v:.4g}" if isinstance(v, float) else str(v)
-
-
-# --- image to model ------------------------------------------------------------------------------
-def start_predict(state, app, image_path) -> None:
-    d = _dialogs(app)["predict"]
-    refine, max_shapes = float(d.refine_seconds), int(d.max_shapes) or None
-
-    def work(progress, cancel):
-        from sdfcore.learn.predict import predict_image
-        return predict_image(image_path, refine_seconds=refine, max_shapes=max_shapes,
-                             progress=progress, cancel=cancel)
-
-    def done(job):
-        if job.status != "done":
-            return
-        scene, info = job.result
-        conf = float(info.get("confidence", 0.0))
-        message = str(info.get("message", "") or "")
-        if not scene.shapes:
-            state.error = f"Image to model found no shapes in {image_path}: {message}"
-            job.summary = message
-            return
-        from sdfcore.learn.cli import tidy
-        from ..commands import ReplaceShapes
-        state.push(ReplaceShapes(tidy(scene).shapes, label="image to model"))
-        from PIL import Image
-        img = np.asarray(Image.open(image_path).convert("RGB"))
-        silhouette = info.get("silhouette")
-        state.image_overlay = {"image": img, "mask": silhouette if silhouette is not None else info.get("mask"),
-                               "confidence": conf, "low": bool(info.get("low_confidence", conf < 0.5)),
-                               "message": message, "path": str(image_path), "texture": None}
-        job.summary = f"{len(scene.shapes)} shapes, confidence {conf:.2f}" + (f": {message}" if message else "")
-        app.viewport.invalidate()
-    app.select_tab = "Jobs"
-    state.jobs.submit(f"image to model {Path(image_path).name}", work, done)
-
-
-def draw_image_overlay(state, app, x, y, w, h) -> None:
-    ov = state.image_overlay
-    if not ov:
-        return
-    if ov["texture"] is None:
-        img = ov["image"].astype(np.float32)
-        mask = ov.get("mask")
-        if mask is not None:
-            mask = np.asarray(mask, bool)
-            if mask.shape != img.shape[:2]:
-                from PIL import Image
-                mask = np.asarray(Image.fromarray(mask.astype(np.uint8) * 255).resize(
-                    (img.shape[1], img.shape[0]))) > 127
-            # the prediction's silhouette: tint inside, bright edge
-            img[mask] = img[mask] * 0.6 + np.array([255, 140, 0]) * 0.4
-            edge = mask ^ np.roll(mask, 1, 0) | mask ^ np.roll(mask, 1, 1)
-            img[edge] = (255, 200, 0)
-        rgba = np.dstack([img.clip(0, 255).astype(np.uint8), np.full(img.shape[:2], 255, np.uint8)])
-        tex = app.ctx.texture((rgba.shape[1], rgba.shape[0]), 4, np.ascontiguousarray(rgba).tobytes())
-        ov["texture"] = tex
-    tex = ov["texture"]
-    side = min(220.0, h * 0.35, w * 0.3)
-    aspect = tex.size[0] / tex.size[1]
-    iw, ih = side * aspect, side
-    imgui.set_cursor_screen_pos((x + w - iw - 10, y + h - ih - 40))
-    imgui.image(imgui.ImTextureRef(app.ui.register_texture(tex)), (iw, ih))
-    imgui.set_cursor_screen_pos((x + w - iw - 10, y + h - 36))
-    if imgui.small_button("hide"):
-        state.image_overlay = None
-    imgui.same_line()
-    if ov["low"]:
-        imgui.text_colored((1.0, 0.7, 0.2, 1.0), f"LOW confidence {ov['confidence']:.2f}")
-        if ov["message"] and imgui.is_item_hovered():
-            imgui.set_tooltip(ov["message"])
-    else:
-        imgui.text(f"confidence {ov['confidence']:.2f}")
 
 
 # --- option windows -------------------------------------------------------------------------------

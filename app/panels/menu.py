@@ -99,7 +99,10 @@ def draw(state, app) -> float:
     height = 0.0
     if imgui.begin_main_menu_bar():
         height = imgui.get_window_size().y
-        if imgui.begin_menu("File"):
+        file_open = imgui.begin_menu("File")
+        from . import mark
+        mark(app, "menu.file")
+        if file_open:
             if imgui.menu_item("New", "Ctrl+N", False)[0]:
                 guarded(state, state.new, app)
             if imgui.menu_item("Open...", "Ctrl+O", False)[0]:

@@ -35,14 +35,21 @@ class Navigation:
 
     def frame_selection(self, state) -> None:
         s = state.selected
-        if s is not None:
-            centre, radius = s.bounding_sphere()
-        else:
-            try:
-                lo, hi = state.scene.world_bounds()
-            except Exception:  # noqa: BLE001 - an empty scene: nothing to frame
-                return
-            centre, radius = (lo + hi) / 2, float(np.linalg.norm(hi - lo) / 2)
+        if s is None:
+            self.frame_all(state)
+            return
+        centre, radius = s.bounding_sphere()
+        state.view.camera = cam_math.frame(state.view.camera, centre, radius)
+
+    def frame_all(self, state) -> None:
+        """Look at the box around every visible shape (a new image-to-model result)."""
+        try:
+            lo, hi = state.scene.world_bounds()
+        except Exception:  # noqa: BLE001 - an empty scene: nothing to frame
+            return
+        if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+            return                       # an unbounded shape (a plane): no centre to look at
+        centre, radius = (lo + hi) / 2, float(np.linalg.norm(hi - lo) / 2)
         state.view.camera = cam_math.frame(state.view.camera, centre, radius)
 
     def apply_preset(self, state, name) -> None:
@@ -85,8 +92,8 @@ def draw(state, app, rect) -> None:
     _navigate(state, app, x, y, w, h)
     if state.view.show_overlay:
         _overlay(state, app, x, y, w, h)
-    from . import integrations
-    integrations.draw_image_overlay(state, app, x, y, w, h)
+    from . import image_to_model
+    image_to_model.draw_overlay(state, app, x, y, w, h)
     imgui.end()
 
 
