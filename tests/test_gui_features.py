@@ -1,6 +1,7 @@
 """GUI tests of the editor's file safety and integrations, in the real window under Xvfb:
-crash recovery, file drop, F12, the close guard, mesh export / dataset / image to model as
-jobs, and the scripted mode without a display. Helpers and the Xvfb fixture: test_gui_editor.
+crash recovery, file drop, F12, the close guard, mesh export and dataset as jobs (image to
+model: test_gui_predict_flow), and the scripted mode without a display. Helpers and the Xvfb
+fixture: test_gui_editor.
 """
 import os
 import shutil
@@ -87,22 +88,7 @@ def scenario_integrations(app, out):
     yield from _wait_job(app)
     job = st.jobs.jobs[-1]
     r["dataset"] = [job.status, job.error, len(list(Path(out, "ds").rglob("*.png")))]
-    # image to model: the viewport's own picture of the bottle as input
-    from sdfcore.io_utils import save_png
-    image = Path(out) / "input.png"
-    save_png(image, app.viewport.read_colour())
-    shapes_before = len(st.scene.shapes)
-    steps_before = len(st.history.undo_stack)
-    integrations.start_predict(st, app, str(image))
-    yield from _wait_job(app, 150)
-    job = st.jobs.jobs[-1]
-    r["predict"] = [job.status, job.error, getattr(job, "summary", "")]
-    r["predict_shapes"] = len(st.scene.shapes) if st.image_overlay else 0
-    r["error_shown"] = st.error
-    r["overlay"] = st.image_overlay is not None and st.image_overlay["texture"] is not None
-    r["predict_undo_steps"] = len(st.history.undo_stack) - steps_before
-    st.undo()
-    r["shapes_after_undo"] = len(st.scene.shapes) == shapes_before
+    # image to model: tests/test_gui_predict_flow.py
     np.save(Path(out) / "window.npy", app.read_window())
     save(out, r)
 
@@ -114,13 +100,6 @@ def test_integrations_run_as_jobs(display, tmp_path):
     assert r["mesh"][0] == "done" and r["mesh"][2], r["mesh"]
     assert r["previews"] == 8 and not r["preview_error"]
     assert r["dataset"][0] == "done" and r["dataset"][2] >= 4, r["dataset"]
-    assert r["predict"][0] == "done", r["predict"]
-    if "weights" in r["predict"][2] and "not found" in r["predict"][2]:
-        # no trained model in this checkout: the editor says so and changes nothing
-        assert "not found" in r["error_shown"] and r["predict_undo_steps"] == 0
-    else:
-        assert r["predict_shapes"] >= 1 and r["overlay"], r["predict"]
-        assert r["predict_undo_steps"] == 1 and r["shapes_after_undo"]
 
 
 def scenario_crash_after_autosave(app, out):
