@@ -55,6 +55,6 @@ def test_predict_reports_the_clusters_and_keeps_at_least_that_many(renderer):
     scene, info = predict_image(res.colour)
     assert info["hue_clusters"] == 3
     assert len(scene.shapes) >= 3
-    off, info_off = predict_image(res.colour, hue_count=False)
+    off, info_off = predict_image(res.colour, method="cnn", hue_count=False)
     assert info_off["hue_clusters"] == 0
     assert len(off.shapes) >= 1

@@ -214,6 +214,13 @@ class BatchRenderer:
         types = tuple(t for i, t in enumerate(key.types) if i % n in used)
         return SlotProgramKey(types or key.types[:1], key.ops, key.slots)
 
+    # --- what a tile shows; a subclass may show a window of the camera's frame instead --------
+    def tile_uniforms(self, scene: Scene, width: int, height: int) -> dict:
+        return self.renderer.uniform_values(scene, width, height)
+
+    def tile_rect(self, scene: Scene, width: int, height: int):
+        return screen_rect(scene, width, height)
+
     def _program_for(self, key: SlotProgramKey):
         prog = self.program(key)
         prog["Shapes"].binding = 0
@@ -266,7 +273,7 @@ class BatchRenderer:
         # Only the screen rectangle that can show a surface is shaded (a scissor per tile); the
         # rest of the tile is sky, copied from the program's own sky. The shaded pixels are the
         # ones a full draw computes, so the picture is the same, for a fraction of the cost.
-        rects = [screen_rect(sc, width, height) if self.scissor else (0, 0, width, height)
+        rects = [self.tile_rect(sc, width, height) if self.scissor else (0, 0, width, height)
                  for sc in scenes]
         return AtlasBatch(list(scenes), list(tiles), width, height, cols, rows, keys, stride,
                           blob, rects, masks)
@@ -284,7 +291,8 @@ class BatchRenderer:
                     continue
                 x, y = (t % b.cols) * b.width, (t // b.cols) * b.height
                 prog, vao = self._program_for(k)
-                self.renderer.set_uniforms(prog, sc, b.width, b.height)
+                self.renderer.set_uniforms(prog, sc, b.width, b.height,
+                                           values=self.tile_uniforms(sc, b.width, b.height))
                 prog["u_count"].value = len(sc.visible_shapes())
                 b.ubo.bind_to_uniform_block(0, offset=j * b.stride,
                                             size=k.slots * FLOATS_PER_SLOT * 4)
@@ -387,20 +395,44 @@ def gl_finish() -> None:
     _gl_entry("glFinish")()
 
 
-def screen_rect(scene: Scene, width: int, height: int, pad: int = 2):
+def screen_rect(scene: Scene, width: int, height: int, pad: int = 2, window=None):
     """Pixel rectangle (x, y, w, h), GL's bottom-left origin, outside which no ray can hit.
 
     Every surface lies inside the union shapes' boxes (intersect and subtract only remove; a
     smooth union bulges by less than its blend width, added to the box). Each shape's local
     bounding box, rotated and moved as the shape is, projects to a convex polygon holding the
     shape's image. None when nothing is on screen; the whole tile when a box reaches behind
-    the camera or a shape is unbounded.
+    the camera or a shape is unbounded. `window` (ox, oy, hx, hy): the tile shows that part of
+    the view, in tangent units (a ray of tile NDC (x, y) goes along f + (ox + x hx) r +
+    (oy + y hy) u); default the camera's whole frame.
     """
+    p = projected_box_corners(scene)
+    if p is None:
+        return None
+    if isinstance(p, str):
+        return (0, 0, width, height)
+    if window is None:
+        tan = math.tan(math.radians(scene.camera.fov_y) / 2)
+        window = (0.0, 0.0, tan * width / height, tan)
+    ox, oy, hx, hy = window
+    x = (p[:, 0] - ox) / hx
+    y = (p[:, 1] - oy) / hy
+    x0 = max(0, math.floor((x.min() + 1) / 2 * width) - pad)
+    x1 = min(width, math.ceil((x.max() + 1) / 2 * width) + pad)
+    y0 = max(0, math.floor((y.min() + 1) / 2 * height) - pad)
+    y1 = min(height, math.ceil((y.max() + 1) / 2 * height) + pad)
+    if x1 <= x0 or y1 <= y0:
+        return None
+    return (x0, y0, x1 - x0, y1 - y0)
+
+
+def projected_box_corners(scene: Scene):
+    """The union shapes' grown local boxes' corners in tangent units (x / z, y / z on the
+    camera's right and up axes), (N, 2); None when no shape is visible; 'all' when a box
+    reaches behind the camera or a shape is unbounded."""
     from ..scene import BLEND_SCALE
     cam = scene.camera
     f, r, u = cam.basis()
-    tan = math.tan(math.radians(cam.fov_y) / 2)
-    aspect = width / height
     unit = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
     pts = []
     for s in scene.visible_shapes():
@@ -408,24 +440,17 @@ def screen_rect(scene: Scene, width: int, height: int, pad: int = 2):
             continue
         lo, hi = (np.asarray(v, float) for v in s.primitive.bounds(s.dims))
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-            return (0, 0, width, height)
+            return "all"
         grow = s.blend * BLEND_SCALE + 1e-3
         local = (lo - grow) + unit * (hi - lo + 2 * grow)
         rel = local @ s.rotation_matrix().T + np.asarray(s.position) - np.asarray(cam.position)
         z = rel @ f
         if z.min() <= 1e-3:
-            return (0, 0, width, height)
-        pts.append(np.stack([(rel @ r) / (z * tan * aspect), (rel @ u) / (z * tan)], 1))
+            return "all"
+        pts.append(np.stack([(rel @ r) / z, (rel @ u) / z], 1))
     if not pts:
         return None
-    p = np.concatenate(pts)
-    x0 = max(0, math.floor((p[:, 0].min() + 1) / 2 * width) - pad)
-    x1 = min(width, math.ceil((p[:, 0].max() + 1) / 2 * width) + pad)
-    y0 = max(0, math.floor((p[:, 1].min() + 1) / 2 * height) - pad)
-    y1 = min(height, math.ceil((p[:, 1].max() + 1) / 2 * height) + pad)
-    if x1 <= x0 or y1 <= y0:
-        return None
-    return (x0, y0, x1 - x0, y1 - y0)
+    return np.concatenate(pts)
 
 
 def _key_tuple(key: SlotProgramKey):

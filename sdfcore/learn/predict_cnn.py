@@ -1,4 +1,5 @@
-"""One image -> a scene: read, separate the object, frame it, CNN, optional refinement.
+"""The baseline image-to-scene method: separate the object, frame it, multi-slot CNN, optional
+soft-render refinement (kept for the side-by-side in the bench; ``predict`` dispatches).
 
 ``predict_image`` never raises for a bad image or missing weights: it returns an empty scene
 and an info dict whose 'message' says what went wrong (only cancellation raises, as every job).
@@ -16,7 +17,8 @@ LOW_CONFIDENCE = 0.5
 
 def _fail(message: str, mask=None, **extra) -> tuple[Scene, dict]:
     info = {"confidence": 0.0, "mask": mask, "low_confidence": True, "message": message,
-            "shapes": [], "silhouette": None, "timings": {}, "refined": False}
+            "advice": "", "shapes": [], "silhouette": None, "timings": {}, "refined": False,
+            "method": "cnn"}
     info.update(extra)
     return Scene(), info
 
@@ -32,14 +34,35 @@ def prepare(rgb: np.ndarray, alpha):
     if frac > 0.97:
         return (f"the object could not be separated from the background ({method}): "
                 "it covers the whole image")
+    return (*framed(rgb, mask, method), mask, method)
+
+
+def cnn_proposals(crop, desc, clusters=(), weights=None, max_shapes=None):
+    """(scene, per-shape probabilities, model): the multi-slot CNN on a framed crop
+    (``framing.frame``); raises FileNotFoundError / ValueError for missing or bad weights."""
+    import torch
+    from .decode import decode_fields
+    from .model_io import load_model
+    model, _meta = load_model(weights)
+    with torch.no_grad():
+        x = torch.from_numpy(np.ascontiguousarray(crop)).permute(2, 0, 1)[None].float()
+        fields = model.split(model(x, torch.from_numpy(desc)[None]))
+    scene, shape_info = decode_fields(fields, model.cfg.types, 0, max_shapes,
+                                      centroid=model.cfg.pos_target == "centroid",
+                                      hues=list(clusters))
+    return scene, shape_info, model
+
+
+def framed(rgb, mask, method):
+    """The framed crop and descriptor the CNN reads: the object on the renderer's sky."""
+    from . import framing
     if method != "render background":     # put the object on the renderer's sky, like training
-        bg = framing.sky(*mask.shape)
-        rgb = np.where(mask[..., None], rgb, bg)
+        rgb = np.where(mask[..., None], rgb, framing.sky(*mask.shape))
     crop, cmask, window, desc = framing.frame(rgb, mask)
-    return crop, cmask, window, desc, mask, method
+    return crop, cmask, window, desc
 
 
-def predict_image(image_path_or_array, *, refine_seconds: float = 0, max_shapes=None,
+def predict_cnn(image_path_or_array, *, refine_seconds: float = 0, max_shapes=None,
                   progress=None, cancel=None, weights=None,
                   hue_count: bool = True, prune_to_hues: bool = True) -> tuple[Scene, dict]:
     """(Scene, info) with info: confidence 0..1, mask (the object mask used, HxW bool of the
@@ -73,20 +96,11 @@ def predict_image(image_path_or_array, *, refine_seconds: float = 0, max_shapes=
     timings["prepare"] = time.perf_counter() - t0
     check(cancel)
     progress(0.2, "running the CNN")
+    t1 = time.perf_counter()
     try:
-        import torch
-        from .decode import decode_fields
-        from .model_io import load_model
-        model, _meta = load_model(weights)
+        scene, shape_info, model = cnn_proposals(crop, desc, clusters, weights, max_shapes)
     except (FileNotFoundError, ValueError) as e:
         return _fail(str(e), mask=mask)
-    t1 = time.perf_counter()
-    with torch.no_grad():
-        x = torch.from_numpy(np.ascontiguousarray(crop)).permute(2, 0, 1)[None].float()
-        fields = model.split(model(x, torch.from_numpy(desc)[None]))
-    scene, shape_info = decode_fields(fields, model.cfg.types, 0, max_shapes,
-                                      centroid=model.cfg.pos_target == "centroid",
-                                      hues=clusters)
     timings["cnn"] = time.perf_counter() - t1
     check(cancel)
     refined = False
@@ -128,4 +142,4 @@ def predict_image(image_path_or_array, *, refine_seconds: float = 0, max_shapes=
                    "message": message, "shapes": shape_info, "silhouette": sil,
                    "silhouette_iou": sil_iou, "timings": timings, "segmentation": method,
                    "window": tuple(float(v) for v in window), "refined": refined,
-                   "hue_clusters": len(clusters)}
+                   "hue_clusters": len(clusters), "method": "cnn", "advice": ""}

@@ -1,0 +1,138 @@
+"""Decompose an image into the parts a scene must explain: the object mask and its colour regions.
+
+Every generated shape has one saturated hue and Lambert light only scales it, so on a render the
+object's lit pixels fall into a few hue clusters (``hues.hue_clusters``), one per shape the image
+shows (a subtracted shape shows too: its cut face takes the cutter's colour). Each object pixel
+takes the cluster of the nearest hue; pixels whose hue cannot be read (facing away from the
+light, so black, or desaturated at a blend's mixed band) take the region of the nearest pixel
+that has one. Photos (not flat-coloured) go through ``photo_colours.flat_regions`` when it is
+there: colours quantised to the few flat colours the segment holds.
+
+A pixel's brightness is kept too: for the original look it is the cosine between the surface's
+normal and the light (the shape's value is 1), a cue to the 3D shape that scoring compares.
+"""
+from __future__ import annotations
+
+import colorsys
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..hues import MIN_SATURATION, MIN_VALUE, hue_clusters, hue_degrees, hue_distance
+
+
+@dataclass
+class Region:
+    label: int                    # 1..K in `labels`
+    hsv: tuple[float, float, float]   # the colour a shape explaining it gets (0..1 each)
+    pixels: int
+    components: int = 1           # connected pieces of at least 2% of the region
+
+
+@dataclass
+class Decomposition:
+    rgb: np.ndarray               # float32 HxWx3, 0..1
+    mask: np.ndarray              # bool HxW: the object
+    labels: np.ndarray            # int16 HxW: 0 background, k = regions[k - 1]
+    value: np.ndarray             # float32 HxW: brightness (max channel), 0..1
+    regions: list[Region] = field(default_factory=list)
+    method: str = ""              # how the object was separated
+    flat: bool = True             # a render of flat saturated shapes (else a photo)
+
+    @property
+    def hues(self) -> list[float]:
+        return [r.hsv[0] * 360.0 for r in self.regions]
+
+
+def _fill_unlabelled(labels: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Object pixels without a label take the nearest labelled pixel's label."""
+    from scipy import ndimage
+    todo = mask & (labels == 0)
+    if not todo.any() or not (labels > 0).any():
+        return labels
+    _, (iy, ix) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+    out = labels.copy()
+    out[todo] = labels[iy[todo], ix[todo]]
+    return out
+
+
+def _components(labels: np.ndarray, k: int) -> int:
+    from scipy import ndimage
+    m = labels == k
+    lab, n = ndimage.label(m)
+    if n <= 1:
+        return n
+    sizes = np.bincount(lab.ravel())[1:]
+    return int((sizes >= 0.02 * m.sum()).sum())
+
+
+def label_by_hue(rgb: np.ndarray, mask: np.ndarray, centres_deg: list[float]) -> np.ndarray:
+    """Regions 1..K of the object's pixels by the nearest of the hue centres."""
+    labels = np.zeros(mask.shape, np.int16)
+    if not centres_deg:
+        labels[mask] = 1
+        return labels
+    mx, mn = rgb.max(-1), rgb.min(-1)
+    sat = (mx - mn) / np.maximum(mx, 1e-6)
+    readable = mask & (mx > MIN_VALUE) & (sat > 0.5 * MIN_SATURATION)
+    h = hue_degrees(rgb[readable])
+    c = np.asarray(centres_deg, float)
+    d = np.abs(h[:, None] - c[None, :]) % 360.0
+    d = np.minimum(d, 360.0 - d)
+    labels[readable] = 1 + np.argmin(d, 1)
+    return _fill_unlabelled(labels, mask)
+
+
+def decompose_image(rgb: np.ndarray, mask: np.ndarray, method: str = "") -> Decomposition:
+    """The object's regions; `mask` from ``segment.object_mask``."""
+    from ..hues import flat_coloured
+    rgb = np.asarray(rgb, np.float32)
+    mask = np.asarray(mask, bool)
+    value = rgb.max(-1)
+    flat = flat_coloured(rgb, mask)
+    regions: list[Region] = []
+    if flat:
+        clusters = hue_clusters(rgb, mask)
+        labels = label_by_hue(rgb, mask, [c.hue for c in clusters])
+        for k, c in enumerate(clusters, 1):
+            regions.append(Region(k, (c.hue / 360.0, 1.0, 1.0), int((labels == k).sum())))
+    else:
+        labels, regions = _photo_regions(rgb, mask)
+    regions = [r for r in regions if r.pixels > 0]
+    keep = {r.label: i + 1 for i, r in enumerate(regions)}
+    relabel = np.zeros(int(labels.max()) + 1 if labels.size else 1, np.int16)
+    for old, new in keep.items():
+        relabel[old] = new
+    labels = relabel[labels]
+    for i, r in enumerate(regions, 1):
+        r.label = i
+        r.components = _components(labels, i)
+    return Decomposition(rgb, mask, labels, value.astype(np.float32), regions, method, flat)
+
+
+def _photo_regions(rgb, mask):
+    """Flat colours of a photo's object: ``photo_colours.flat_regions`` when present, else one
+    region of the object's median lit colour."""
+    try:
+        from ..photo_colours import flat_regions
+    except ImportError:
+        flat_regions = None
+    if flat_regions is not None and mask.any():
+        labels, hues, colours = flat_regions(rgb, mask)
+        regions = []
+        for k, col in enumerate(np.asarray(colours, float), 1):
+            h, s, v = colorsys.rgb_to_hsv(*np.clip(col, 0, 1))
+            regions.append(Region(k, (h, max(s, 0.0), 1.0), int((labels == k).sum())))
+        return np.asarray(labels, np.int16), regions
+    labels = mask.astype(np.int16)
+    if not mask.any():
+        return labels, []
+    px = rgb[mask]
+    bright = px[px.max(-1) >= np.quantile(px.max(-1), 0.5)]
+    h, s, v = colorsys.rgb_to_hsv(*np.median(bright, 0))
+    return labels, [Region(1, (h, s, 1.0), int(mask.sum()))]
+
+
+def region_hue_error(a_hsv, b_hsv) -> float:
+    """Hue difference in turns (0..0.5)."""
+    return hue_distance(a_hsv[0] * 360.0, b_hsv[0] * 360.0) / 360.0

@@ -1,0 +1,95 @@
+"""Render many hypotheses of one image at once, in a window around the object, with the real GLSL.
+
+Hypotheses are scored by the program the user's renders come from: ``dataset.batch_render``'s
+slot programs (the same library functions as the viewport's generated shader), drawn as tiles of
+one atlas and read back once. Each tile shows only the object's window of the camera's frame
+(an off-axis view: the camera's forward vector is moved to the window's centre and its field
+of view narrowed), so a 48x48 tile sees a small object at 48x48, not as a few pixels of a
+full frame.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ... import codegen
+from ...dataset.batch_render import BatchRenderer, SlotProgramKey, screen_rect
+from ...scene import Scene
+
+
+@dataclass(frozen=True)
+class Window:
+    """A square part of the camera's view: centre (ox, oy) and half side h in tangent units
+    (a tile ray at tile NDC (x, y) goes along f + (ox + x h) r + (oy + y h) u)."""
+    ox: float
+    oy: float
+    h: float
+
+    @classmethod
+    def from_pixels(cls, x0: float, y0: float, side: float, width: int, height: int,
+                    fov_y: float) -> "Window":
+        """The window of image pixels [x0, x0 + side) x [y0, y0 + side) (row 0 at the top) of a
+        width x height frame seen with vertical field of view fov_y."""
+        tan = math.tan(math.radians(fov_y) / 2)
+        px = 2 * tan / height                       # tangent units per pixel
+        cx, cy = x0 + side / 2, y0 + side / 2
+        return cls((cx - width / 2) * px, (height / 2 - cy) * px, side / 2 * px)
+
+    def pixel_rays(self, res: int) -> np.ndarray:
+        """Tangent coordinates (res, res, 2) of the tile's pixel centres, row 0 at the top."""
+        c = (np.arange(res) + 0.5) / res * 2 - 1
+        x = self.ox + c[None, :] * self.h
+        y = self.oy - c[:, None] * self.h
+        return np.stack(np.broadcast_arrays(x, y), -1)
+
+
+class WindowRenderer(BatchRenderer):
+    """A BatchRenderer whose tiles show `window` of each scene's camera frame."""
+
+    def __init__(self, window: Window, renderer=None):
+        super().__init__(renderer)
+        self.window = window
+        self._shared: dict = {}
+
+    def tile_uniforms(self, scene: Scene, width: int, height: int) -> dict:
+        # hypotheses of one image share camera, light and settings objects: their uniforms are
+        # computed once (camera.basis alone was a fifth of the search's time)
+        key = (scene.camera, scene.light, scene.settings, width, self.window)
+        shared = self._shared.get("values")
+        if shared is None or any(a is not b for a, b in zip(key, self._shared["key"])):
+            shared = self.renderer.uniform_values(scene, width, height)
+            f, r, u = scene.camera.basis()
+            w = self.window
+            shared["u_cam_fwd"] = tuple(f + w.ox * r + w.oy * u)
+            shared["u_tan_half_fov"] = w.h       # square tiles: the window's half side
+            self._shared = {"key": key, "values": shared}
+        values = dict(shared)
+        values["u_step_scale"] = codegen.step_scale(scene)
+        values["u_bound"] = codegen.scene_bound(scene)
+        return values
+
+    def tile_rect(self, scene: Scene, width: int, height: int):
+        w = self.window
+        return screen_rect(scene, width, height, window=(w.ox, w.oy, w.h * width / height, w.h))
+
+
+_RENDERERS: dict = {}
+
+
+def window_renderer(window: Window) -> WindowRenderer:
+    """One WindowRenderer per process (programs and framebuffers are shared per GL context)."""
+    r = _RENDERERS.get("default")
+    if r is None:
+        r = _RENDERERS["default"] = WindowRenderer(window)
+    r.window = window
+    return r
+
+
+def render_hypotheses(scenes: list[Scene], window: Window, res: int,
+                      key: SlotProgramKey) -> tuple[np.ndarray, np.ndarray]:
+    """(colour (B, res, res, 3) uint8, ids (B, res, res) uint8: shape index + 1, 0 = miss)."""
+    if not scenes:
+        return (np.zeros((0, res, res, 3), np.uint8), np.zeros((0, res, res), np.uint8))
+    return window_renderer(window).render(scenes, res, res, key, masks=True)

@@ -1,0 +1,240 @@
+"""Explain an image: decompose, propose, render and compare, keep the simplest scene that explains it.
+
+1. ``decompose``: the object mask and its colour regions (one per shape the image shows).
+2. Propose: every primitive type at each region's place and size in several rotations, plus
+   the multi-slot CNN's shapes matched to regions by colour (``cnn_seeds``).
+3. Render and compare (``search``): batches of hypotheses drawn by the real GLSL, scored on
+   silhouette, region and shading (``score``). One region: one search. Several: each region is
+   first fitted alone (other regions may hide it), then the scene is assembled largest region
+   first, each next shape trying union, subtract and intersect, and the whole is evolved.
+4. Keep the simplest (``mdl``): a shape whose removal costs fewer pixels than its parameters
+   are worth is dropped; one that changes no pixel always is.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ... import primitives as prims
+from ...scene import Light, Op, RenderSettings, Scene
+from .decompose import Decomposition
+from .search import Candidate, Evaluator, evolve, starts
+from .score import make_target
+
+RES = 32                     # scoring tile side while searching, pixels
+POLISH_RES = 64              # ... while polishing the best candidates
+POLISH_SHARE = 0.3           # of the budget, for the polish
+MDL_PIXELS_PER_PARAM = 0.5   # tile pixels a parameter must explain to be worth keeping
+FOCUS_SHARE = 0.45           # of the budget, for fitting each region alone (several regions)
+MIN_SEARCH = 0.05            # seconds: below this a budget only ranks the starts
+SCHEDULE_CAP = 5.0           # "until stopped": the type schedule runs as for this budget
+OPS = (int(Op.UNION), int(Op.SUBTRACT), int(Op.INTERSECT))
+
+
+@dataclass
+class Report:
+    renders: int = 0
+    render_seconds: float = 0.0
+    stages: dict = field(default_factory=dict)
+    look: str = "original"
+    err: float = math.inf
+    object_pixels: int = 0
+    pruned: int = 0
+
+
+def search_settings(original_look: bool, res: int, window_h: float, z0: float) -> RenderSettings:
+    st = RenderSettings(original_look=original_look, shadows=not original_look,
+                        ambient_occlusion=not original_look)
+    st.max_steps = 96
+    st.hit_epsilon = 0.25 * 2 * window_h / res
+    st.max_distance = float(z0 + 20.0)
+    return st
+
+
+def region_start(dec: Decomposition, label: int, camera, z: float):
+    """(tx, ty, radius): the region's centroid ray and the world radius its area implies at z."""
+    h, w = dec.mask.shape
+    ys, xs = np.nonzero(dec.labels == label)
+    tan = math.tan(math.radians(camera.fov_y) / 2)
+    px = 2 * tan / h
+    tx = (xs.mean() + 0.5 - w / 2) * px
+    ty = (h / 2 - ys.mean() - 0.5) * px
+    radius = math.sqrt(len(xs) / math.pi) * px * z
+    return float(tx), float(ty), float(radius)
+
+
+def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=None, seeds=None,
+            rng=None, cancel=None, stop=None, on_update=None, progress=None) -> tuple[Scene, Report]:
+    """The scene that best explains `dec` within `seconds` (math.inf: until `stop` is set)."""
+    from ...jobs import no_progress
+    progress = progress or no_progress
+    rng = rng or np.random.default_rng(0)
+    types = tuple(types or prims.DATASET_SHAPES)
+    t0 = time.perf_counter()
+    rep = Report()
+    regions = dec.regions
+    if not regions:
+        return Scene(camera=camera, light=light), rep
+    z0 = float(np.linalg.norm(np.asarray(camera.position) - np.asarray(camera.target)))
+    z_range = (max(0.5, z0 - 3.0), z0 + 3.0)
+    target = make_target(dec, camera.fov_y, RES)
+    hsv = {r.label: r.hsv for r in regions}
+    base = Scene(camera=camera, light=light,
+                 settings=search_settings(True, RES, target.window.h, z0))
+    finite = math.isfinite(seconds)
+    deadline = t0 + (seconds if finite else 1e9)
+    hsv_of = lambda k: hsv.get(k, (0, 0, 1))       # noqa: E731
+    slots = max(4, len(regions))
+
+    def evaluator(tgt, scene):
+        ev = Evaluator(tgt, scene, hsv_of, deadline, cancel, types=types, slots=slots)
+        if stop is not None:
+            base_left = ev.left
+            ev.left = lambda: -1.0 if stop.is_set() else base_left()
+        return ev
+    ev = evaluator(target, base)
+    sched = seconds if finite else SCHEDULE_CAP
+    searching = seconds >= MIN_SEARCH
+    search_sched = sched * (1 - POLISH_SHARE) if searching else sched
+    extent = target.window.h
+    last_update = [0.0]
+
+    def publish(c: Candidate, force=False):
+        now = time.perf_counter()
+        if on_update is not None and (force or now - last_update[0] > 0.2):
+            last_update[0] = now
+            on_update(_final_scene(c.shapes, camera, light, hsv))
+
+    seeds = seeds or {}
+    by_size = sorted(regions, key=lambda r: -r.pixels)
+    # --- each region alone (or the only one) ----------------------------------------------
+    fitted: dict[int, list[Candidate]] = {}
+    total_px = sum(r.pixels for r in regions)
+    single = len(regions) == 1
+    focus_budget = search_sched * (1.0 if single else FOCUS_SHARE)
+    for r in by_size:
+        tx, ty, radius = region_start(dec, r.label, camera, z0)
+        pop = starts(r.label, types, radius, tx, ty, z0, rng,
+                     **({} if searching else {"per_type": 1}))
+        pop += [Candidate([h]) for h in seeds.get(r.label, [])]
+        share = focus_budget * (max(r.pixels / total_px, 0.5 / len(regions)))
+        if single and searching:
+            rep.look = _choose_look(pop, ev, base, target, dec)
+        focus = None if single else r.label
+        progress(0.05, f"fitting region {r.label} of {len(regions)}")
+        if not searching:
+            ev(pop, focus)
+            fitted[r.label] = sorted(pop, key=lambda c: c.err)
+        else:
+            fitted[r.label] = evolve(pop, ev, share, rng, extent, z_range, focus=focus,
+                                     on_best=publish if single else None)
+    rep.stages["regions"] = time.perf_counter() - t0
+    if single:
+        pool = fitted[regions[0].label]
+    else:
+        pool = [_assemble(by_size, fitted, ev, rep)]
+        rep.stages["assemble"] = time.perf_counter() - t0
+        publish(pool[0], force=True)
+        left = (t0 + search_sched) - time.perf_counter()
+        if searching and left > 0:
+            pool += [Candidate([h.copy() for h in pool[0].shapes], 0.5) for _ in range(3)]
+            pool = evolve(pool, ev, left, rng, extent, z_range, ops=OPS, on_best=publish)
+        rep.stages["joint"] = time.perf_counter() - t0
+    if searching:
+        # polish the best signature's best few at the finer resolution
+        target = make_target(dec, camera.fov_y, POLISH_RES)
+        fine = Scene(camera=camera, light=light, settings=search_settings(
+            rep.look == "original", POLISH_RES, target.window.h, z0))
+        ev_fine = evaluator(target, fine)
+        ev_fine.renders, ev_fine.seconds = ev.renders, ev.seconds
+        ev = ev_fine
+        top = [c for c in pool if c.signature == pool[0].signature][:3]
+        pop = [Candidate([h.copy() for h in c.shapes], c.step) for c in top]
+        left = (t0 + sched) - time.perf_counter() if finite else 1e9
+        pop = evolve(pop, ev, max(left, 0.0), rng, target.window.h, z_range,
+                     ops=None if single else OPS, on_best=publish)
+        best = pop[0]
+        rep.stages["polish"] = time.perf_counter() - t0
+    else:
+        best = pool[0]
+    rep.object_pixels = target.object_pixels
+    best = prune(best, ev, rep)
+    rep.stages["prune"] = time.perf_counter() - t0
+    rep.renders, rep.render_seconds, rep.err = ev.renders, ev.seconds, best.err
+    publish(best, force=True)
+    return _final_scene(best.shapes, camera, light, hsv), rep
+
+
+def _choose_look(pop, ev, base, target, dec) -> str:
+    """Original (Lambert only) or the full look. Lambert alone leaves faces turned from the
+    light black, the full look's ambient never does; without such faces, whichever shades the
+    first guesses closer."""
+    if (dec.value[dec.mask] < 0.03).mean() > 0.003:
+        return "original"
+    ev(pop)
+    top = sorted(pop, key=lambda c: c.err)[:6]
+    orig = np.mean([c.err for c in top])
+    full_settings = search_settings(False, target.res, target.window.h,
+                                    base.settings.max_distance - 20.0)
+    keep = base.settings
+    base.settings = full_settings
+    trial = [Candidate(c.shapes) for c in top]
+    ev(trial)
+    if np.mean([c.err for c in trial]) < orig:
+        return "full"
+    base.settings = keep
+    return "original"
+
+
+def _assemble(by_size, fitted, ev, rep) -> Candidate:
+    """Largest region's best shape first; each next region's best two types joined by each
+    operation, the best whole-scene explanation kept."""
+    scene = [fitted[by_size[0].label][0].shapes[0]]
+    for r in by_size[1:]:
+        options = []
+        seen = set()
+        for c in fitted[r.label]:
+            if c.shapes[0].index in seen:
+                continue
+            seen.add(c.shapes[0].index)
+            options.append(c.shapes[0])
+            if len(options) == 2:
+                break
+        cands = [Candidate(scene + [h.copy(op=Op(op))]) for h in options for op in OPS]
+        ev(cands)
+        scene = min(cands, key=lambda c: c.err).shapes
+    cand = Candidate(scene)
+    ev([cand])
+    return cand
+
+
+def prune(best: Candidate, ev, rep: Report) -> Candidate:
+    """Drop shapes whose pixels are not worth their parameters (MDL), one at a time."""
+    lam = MDL_PIXELS_PER_PARAM
+    if not math.isfinite(best.err):
+        ev([best])
+    while len(best.shapes) > 1:
+        cost = best.err + lam * sum(h.n_params for h in best.shapes)
+        trials = []
+        for i in range(len(best.shapes)):
+            rest = [h.copy() for j, h in enumerate(best.shapes) if j != i]
+            rest[0].op = Op.UNION
+            trials.append(Candidate(rest, best.step))
+        ev.deadline = max(ev.deadline, time.perf_counter() + 1.0)   # pruning always finishes
+        ev(trials)
+        top = min(trials, key=lambda c: c.err + lam * sum(h.n_params for h in c.shapes))
+        if top.err + lam * sum(h.n_params for h in top.shapes) <= cost:
+            best = top
+            rep.pruned += 1
+        else:
+            break
+    return best
+
+
+def _final_scene(shapes, camera, light, hsv) -> Scene:
+    from .hypothesis import scene_of
+    base = Scene(camera=camera, light=light)
+    return scene_of(shapes, base, lambda k: hsv.get(k, (0, 0, 1)))

@@ -1,0 +1,97 @@
+"""Render and compare: how badly a batch of hypothesis scenes explains the decomposed image.
+
+The target is the decomposition sampled at the scoring tiles' pixel centres (nearest pixel, as
+the renderer samples one ray per pixel centre): a region label and a brightness per pixel. A
+hypothesis scene is rendered with its shape ids; each shape stands for a region, so the render
+gives a label per pixel too. The error, in pixels of the tile:
+
+- silhouette: object pixels left uncovered and background pixels covered, weight 1;
+- regions: covered object pixels showing the wrong region, weight ``REGION_WEIGHT``;
+- shading: where the regions agree, the brightness difference times ``SHADE_WEIGHT`` (Lambert
+  light makes brightness the cosine between normal and light: the shape's 3D form).
+
+`focus` scores one shape against one region of a many-region image: pixels of other regions
+may hide it (it can lie behind them), so they cost nothing either way.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .decompose import Decomposition
+from .hyprender import Window
+
+REGION_WEIGHT = 1.0
+SHADE_WEIGHT = 1.0
+MARGIN = 1.15            # window side / the object's bounding-box side
+
+
+@dataclass
+class Target:
+    labels: np.ndarray       # (R, R) int: 0 background, k region
+    value: np.ndarray        # (R, R) float brightness
+    window: Window
+    res: int
+
+    @property
+    def object_pixels(self) -> int:
+        return int((self.labels > 0).sum())
+
+
+def object_window(mask: np.ndarray, margin: float = MARGIN) -> tuple[float, float, float]:
+    """(x0, y0, side) in pixels: a square around the mask's bounding box."""
+    h, w = mask.shape
+    ys, xs = np.nonzero(mask)
+    if len(xs) == 0:
+        side = float(min(h, w))
+        return (w - side) / 2, (h - side) / 2, side
+    x0, x1, y0, y1 = xs.min(), xs.max() + 1, ys.min(), ys.max() + 1
+    side = max(x1 - x0, y1 - y0) * margin + 2
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    return cx - side / 2, cy - side / 2, float(side)
+
+
+def make_target(dec: Decomposition, fov_y: float, res: int) -> Target:
+    h, w = dec.mask.shape
+    x0, y0, side = object_window(dec.mask)
+    win = Window.from_pixels(x0, y0, side, w, h, fov_y)
+    c = (np.arange(res) + 0.5) / res * side
+    xi = np.floor(x0 + c).astype(int)
+    yi = np.floor(y0 + c).astype(int)
+    inside = (xi[None, :] >= 0) & (xi[None, :] < w) & (yi[:, None] >= 0) & (yi[:, None] < h)
+    xs, ys = np.clip(xi, 0, w - 1), np.clip(yi, 0, h - 1)
+    labels = np.where(inside, dec.labels[ys][:, xs], 0).astype(np.int16)
+    value = np.where(inside, dec.value[ys][:, xs], 0).astype(np.float32)
+    return Target(labels, value, win, res)
+
+
+def rendered_labels(ids: np.ndarray, region_of: np.ndarray) -> np.ndarray:
+    """(B, R, R) region labels of renders: `region_of` (B, S + 1), column 0 = background."""
+    b = np.arange(ids.shape[0])[:, None, None]
+    return region_of[b, ids.astype(np.int64)]
+
+
+def errors(target: Target, colour: np.ndarray, ids: np.ndarray, region_of: np.ndarray,
+           focus: int | None = None) -> np.ndarray:
+    """Error in tile pixels per hypothesis, (B,)."""
+    lab = rendered_labels(ids, region_of)
+    t = target.labels[None]
+    covered, obj = lab > 0, t > 0
+    if focus is not None:
+        care = (t == 0) | (t == focus)
+        obj = t == focus
+        sil = ((covered != obj) & care).sum((1, 2))
+        agree = covered & obj
+    else:
+        sil = (covered != obj).sum((1, 2))
+        agree = covered & obj & (lab == t)
+        sil = sil + REGION_WEIGHT * (covered & obj & (lab != t)).sum((1, 2))
+    v = colour.max(-1).astype(np.float32) / 255.0
+    shade = (np.abs(v - target.value[None]) * agree).sum((1, 2))
+    return sil + SHADE_WEIGHT * shade
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    union = np.logical_or(a, b).sum()
+    return float(np.logical_and(a, b).sum() / union) if union else 1.0

@@ -1,0 +1,171 @@
+"""Search by rendering: multi-start, self-adaptive evolution over batches of GL renders.
+
+Type, operation, order and rotation basins have no useful gradient, and a render of a
+hypothesis costs well under a millisecond in a batch (``hyprender``), so the search is an
+evolution strategy over whole batches: every type starts from several random rotations sized to
+the region; each round keeps, per type, the best few (a type is compared only with itself until
+late, so a slow-to-fit type is not dropped for a quick rough one); each parent spawns children
+by a Gaussian step in position, rotation and size whose scale is inherited and perturbed
+(self-adaptation, so each candidate finds its own step); the number of types still searched
+halves as the budget runs down.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...dataset.batch_render import SlotProgramKey
+from ...scene import Op
+from ..ambiguity import is_length
+from .hypothesis import ShapeHyp, free_slots, random_quaternion, quat_multiply, scene_of, \
+    sized_dims, small_rotation
+from .hyprender import render_hypotheses
+from .score import errors
+
+BATCH = 96               # renders per GL batch (~60 ms at 48x48 here)
+STARTS_PER_TYPE = 6      # random rotations per type at the start
+KEEP_PER_TYPE = 3        # parents per type each round
+CHILDREN = 4             # per parent
+
+
+@dataclass(eq=False)
+class Candidate:
+    shapes: list            # list[ShapeHyp]
+    step: float = 1.0       # mutation scale, self-adapted
+    err: float = math.inf
+
+    @property
+    def signature(self) -> tuple:
+        return tuple((h.index, int(h.op)) for h in self.shapes)
+
+
+class Evaluator:
+    """Renders candidates in batches and scores them against the target; counts its work."""
+
+    def __init__(self, target, base_scene, hsv_of, deadline: float, cancel=None, types=(),
+                 slots: int = 4):
+        self.target, self.base, self.hsv_of = target, base_scene, hsv_of
+        # one program family for the whole search (a key per batch would compile per batch);
+        # its types in blocks, so a scene's program holds only the blocks of its types
+        self.key = SlotProgramKey(tuple(sorted(types)), (0, 1, 2), max(1, slots), blocks=4)
+        self.deadline, self.cancel = deadline, cancel
+        self.renders = 0
+        self.seconds = 0.0
+
+    def left(self) -> float:
+        return self.deadline - time.perf_counter()
+
+    def __call__(self, cands: list[Candidate], focus: int | None = None) -> None:
+        from ...jobs import check
+        for i in range(0, len(cands), BATCH):
+            check(self.cancel)
+            part = cands[i:i + BATCH]
+            t0 = time.perf_counter()
+            scenes = [scene_of(c.shapes, self.base, self.hsv_of) for c in part]
+            colour, ids = render_hypotheses(scenes, self.target.window, self.target.res,
+                                            self.key)
+            smax = max(len(c.shapes) for c in part)
+            region_of = np.zeros((len(part), smax + 1), np.int64)
+            for j, c in enumerate(part):
+                region_of[j, 1:len(c.shapes) + 1] = [h.region for h in c.shapes]
+            err = errors(self.target, colour, ids, region_of, focus)
+            for c, e in zip(part, err):
+                c.err = float(e)
+            self.renders += len(part)
+            self.seconds += time.perf_counter() - t0
+
+
+def mutate_shape(h: ShapeHyp, step: float, rng, extent: float, z_range) -> ShapeHyp:
+    """A Gaussian step of scale `step`: position (tangent units, `extent` = the window's half
+    side), rotation, the free slots (lengths multiplicatively); sometimes one group only."""
+    out = h.copy()
+    group = rng.integers(0, 4)          # 0: all, 1: position, 2: rotation, 3: size
+    if group in (0, 1):
+        out.tx += rng.normal(0, 0.08 * step * extent)
+        out.ty += rng.normal(0, 0.08 * step * extent)
+        if rng.random() < 0.3:
+            out.z = float(np.clip(out.z + rng.normal(0, 0.4 * step), *z_range))
+    if group in (0, 2):
+        out.q = quat_multiply(out.q, small_rotation(rng, 0.35 * step))
+        out.q /= np.linalg.norm(out.q)
+    if group in (0, 3):
+        for k, s in enumerate(free_slots(h.index)):
+            if is_length(s) and out.dims[k] > 0:
+                out.dims[k] *= math.exp(rng.normal(0, 0.12 * step))
+            else:
+                out.dims[k] += rng.normal(0, 0.08 * step * (s.gen[1] - s.gen[0]))
+            out.dims[k] = float(np.clip(out.dims[k], s.lo, s.hi))
+        if group == 3 and rng.random() < 0.5:       # a uniform scale: keeps the proportions
+            f = math.exp(rng.normal(0, 0.1 * step))
+            out.dims = np.array([v * f if is_length(s) else v
+                                 for v, s in zip(out.dims, free_slots(h.index))])
+    return out
+
+
+def child(c: Candidate, rng, extent, z_range, ops=None) -> Candidate:
+    step = float(np.clip(c.step * math.exp(rng.normal(0, 0.35)), 0.03, 3.0))
+    shapes = [h.copy() for h in c.shapes]
+    k = int(rng.integers(0, len(shapes)))
+    if ops and k > 0 and rng.random() < 0.1:
+        shapes[k].op = Op(int(rng.choice(ops)))
+    else:
+        shapes[k] = mutate_shape(shapes[k], step, rng, extent, z_range)
+    return Candidate(shapes, step)
+
+
+def select(pool: list[Candidate], per_signature: int, signatures: int) -> list[Candidate]:
+    """The best `per_signature` of each of the best `signatures` signatures (type, op lists)."""
+    groups: dict = {}
+    for c in sorted(pool, key=lambda c: c.err):
+        g = groups.setdefault(c.signature, [])
+        if len(g) < per_signature:
+            g.append(c)
+    ranked = sorted(groups.values(), key=lambda g: g[0].err)[:max(1, signatures)]
+    return [c for g in ranked for c in g]
+
+
+def evolve(pop: list[Candidate], ev: Evaluator, seconds: float, rng, extent, z_range,
+           focus=None, ops=None, rounds: int | None = None, on_best=None) -> list[Candidate]:
+    """Rounds of select-and-mutate until `seconds` (or `rounds`) pass; the last pool, best
+    first. Signatures kept shrink from all to 2 as the time runs out."""
+    t0 = time.perf_counter()
+    ev([c for c in pop if not math.isfinite(c.err)], focus)
+    n_sig = len({c.signature for c in pop})
+    best = min(pop, key=lambda c: c.err)
+    k = 0
+    while True:
+        used = time.perf_counter() - t0
+        if (rounds is not None and k >= rounds) or (rounds is None and used >= seconds) \
+                or ev.left() <= 0:
+            break
+        frac = used / seconds if seconds > 0 else 1.0
+        keep_sig = max(2, int(round(n_sig * (1 - frac) ** 2)))
+        parents = select(pop, KEEP_PER_TYPE, keep_sig)
+        kids = [child(p, rng, extent, z_range, ops) for p in parents for _ in range(CHILDREN)]
+        ev(kids, focus)
+        for kid, p in zip(kids, [p for p in parents for _ in range(CHILDREN)]):
+            if kid.err < p.err:          # success: a parent that works keeps a bolder step
+                p.step = min(3.0, p.step * 1.1)
+        pop = parents + kids
+        top = min(pop, key=lambda c: c.err)
+        if top.err < best.err:
+            best = top
+            if on_best is not None:
+                on_best(best)
+        k += 1
+    return sorted(pop, key=lambda c: c.err)
+
+
+def starts(region: int, types, radius: float, tx: float, ty: float, z: float, rng,
+           per_type: int = STARTS_PER_TYPE) -> list[Candidate]:
+    """Every type at the region's centre and size, in `per_type` random rotations."""
+    out = []
+    for t in types:
+        dims = sized_dims(t, radius)
+        for _ in range(per_type):
+            out.append(Candidate([ShapeHyp(t, tx, ty, z, random_quaternion(rng), dims.copy(),
+                                           region)]))
+    return out

@@ -1,0 +1,180 @@
+"""One image -> a scene. The default method explains the image (``explain``): decompose it into
+the object and its colour regions, propose shapes, render and compare with the real GLSL, keep
+the simplest scene that explains it. ``method="cnn"`` is the multi-slot CNN with soft-render
+refinement (``predict_cnn``), kept as the bench's baseline.
+
+``predict_image`` never raises for a bad image or missing weights: it returns an empty scene and
+an info dict whose 'message' says what went wrong (only cancellation raises, as every job).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..scene import Camera, Light, Scene
+from .predict_cnn import LOW_CONFIDENCE, _fail, predict_cnn, prepare  # noqa: F401 (re-exported)
+
+METHODS = ("explain", "cnn")
+FINAL_CHECK_S = 0.02           # the silhouette check at the end, at most 256 pixels a side
+
+
+def predict_image(image_path_or_array, *, refine_seconds: float = 0.5, method: str = "explain",
+                  max_shapes=None, progress=None, cancel=None, stop=None, on_update=None,
+                  weights=None, cnn_seeds: bool = True, seed: int = 0, **cnn_options):
+    """(Scene, info). `refine_seconds`: the search budget after the proposals (0: proposals
+    only; math.inf: until `stop` is set). `stop` (anything with is_set()): finish now with
+    the best scene so far; `cancel`: abandon (raises ``jobs.Cancelled``). `on_update(scene)`
+    is called from this thread with each better scene. info: confidence 0..1, low_confidence,
+    message, advice (what the user can do in the editor), mask (the object mask used),
+    silhouette (the prediction's mask, same frame), timings (seconds per stage, 'total'),
+    segmentation, regions, method."""
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; one of {', '.join(METHODS)}")
+    if method == "cnn":
+        budget = refine_seconds if math.isfinite(refine_seconds) else 5.0
+        scene, info = predict_cnn(image_path_or_array, refine_seconds=budget,
+                                  max_shapes=max_shapes, progress=progress, cancel=cancel,
+                                  weights=weights, **cnn_options)
+        if on_update is not None and scene.shapes:
+            on_update(scene)
+        return scene, info
+    return predict_explain(image_path_or_array, refine_seconds=refine_seconds,
+                           max_shapes=max_shapes, progress=progress, cancel=cancel, stop=stop,
+                           on_update=on_update, weights=weights, cnn_seeds=cnn_seeds, seed=seed)
+
+
+def _read(image_path_or_array):
+    from .image_input import ImageInputError, load_image
+    try:
+        return load_image(image_path_or_array)
+    except ImageInputError as e:
+        return str(e)
+    except Exception as e:  # noqa: BLE001 - any decoder failure is a bad image to the user
+        return f"the image could not be read: {type(e).__name__}: {e}"
+
+
+def cnn_seed_shapes(rgb, mask, method, dec, weights=None) -> dict:
+    """The multi-slot CNN's shapes as extra starts, each given to the region of nearest hue."""
+    from .explain.hypothesis import from_shape
+    from .hues import HueCluster, hue_distance
+    from .predict_cnn import cnn_proposals, framed
+    crop, _cmask, _window, desc = framed(rgb, mask, method)
+    clusters = [HueCluster(r.hsv[0] * 360.0, r.pixels / max(1, mask.sum()))
+                for r in dec.regions] if dec.flat else []
+    scene, _info, _model = cnn_proposals(crop, desc, clusters, weights)
+    seeds: dict = {}
+    if not scene.shapes or not dec.regions:
+        return seeds
+    for s in scene.shapes:
+        h = s.hsv[0] * 360.0
+        r = min(dec.regions, key=lambda r: hue_distance(r.hsv[0] * 360.0, h))
+        seeds.setdefault(r.label, []).append(from_shape(s, scene.camera, r.label))
+    return seeds
+
+
+def predict_explain(image_path_or_array, *, refine_seconds=2.0, max_shapes=None, progress=None,
+                    cancel=None, stop=None, on_update=None, weights=None, cnn_seeds=True,
+                    seed=0, camera=None, light=None):
+    from ..dataset.sampling import ORIGINAL_LIGHT
+    from ..jobs import check, no_progress
+    from .explain.decompose import decompose_image
+    from .explain.pipeline import explain
+    progress = progress or no_progress
+    t0 = time.perf_counter()
+    timings = {}
+    progress(0.0, "reading image")
+    read = _read(image_path_or_array)
+    if isinstance(read, str):
+        return _explain_fail(read)
+    rgb, alpha = read
+    check(cancel)
+    progress(0.05, "separating the object")
+    from .segment import object_mask
+    mask, method = object_mask(rgb, alpha)
+    if mask.sum() < 12:
+        return _explain_fail(f"no object found ({method}): the image looks like plain "
+                             "background", mask=mask)
+    if mask.mean() > 0.97:
+        return _explain_fail(f"the object could not be separated from the background ({method}):"
+                             " it covers the whole image", mask=mask)
+    dec = decompose_image(rgb, mask, method)
+    timings["decompose"] = time.perf_counter() - t0
+    camera = camera or Camera()
+    light = light or Light(direction=ORIGINAL_LIGHT)
+    seeds = {}
+    if cnn_seeds:
+        progress(0.1, "proposing shapes")
+        t1 = time.perf_counter()
+        try:
+            seeds = cnn_seed_shapes(rgb, mask, method, dec, weights)
+        except (FileNotFoundError, ValueError):
+            seeds = {}          # no weights: the render-and-compare starts alone still work
+        timings["cnn"] = time.perf_counter() - t1
+    check(cancel)
+    progress(0.15, "explaining the image")
+    t2 = time.perf_counter()
+    # the budget counts from the image's arrival: the search gets what reading, separating and
+    # proposing left of it, less the final check's time
+    budget = refine_seconds
+    if math.isfinite(budget) and budget > 0:
+        budget = max(0.0, budget - (time.perf_counter() - t0) - FINAL_CHECK_S)
+    scene, rep = explain(dec, camera, light, budget, seeds=seeds,
+                         rng=np.random.default_rng(seed), cancel=cancel, stop=stop,
+                         on_update=on_update,
+                         progress=lambda f, m: progress(0.15 + 0.75 * f, m))
+    timings["search"] = time.perf_counter() - t2
+    if max_shapes is not None and len(scene.shapes) > max_shapes:
+        scene.shapes = scene.shapes[:max(1, int(max_shapes))]
+    progress(0.92, "checking the silhouette")
+    from .decode import iou, silhouettes
+    h, w = mask.shape
+    scale = min(1.0, 256 / max(h, w))
+    sw, sh = max(16, round(w * scale)), max(16, round(h * scale))
+    sil = silhouettes([scene], sw, sh)[0] if scene.shapes else np.zeros((sh, sw), bool)
+    if (sh, sw) != (h, w):
+        yi = np.minimum((np.arange(h) * sh / h).astype(int), sh - 1)
+        xi = np.minimum((np.arange(w) * sw / w).astype(int), sw - 1)
+        sil = sil[yi][:, xi]
+    sil_iou = iou(sil, mask)
+    explained = 1.0 - min(1.0, rep.err / max(1, rep.object_pixels)) if scene.shapes else 0.0
+    confidence = float(np.clip(min(sil_iou, explained), 0, 1))
+    low = confidence < LOW_CONFIDENCE
+    names = ", ".join(s.primitive.name for s in scene.shapes)
+    advice = _advice(low, sil_iou, dec, refine_seconds, method)
+    message = (f"Explained by {len(scene.shapes)} shape(s): {names} (silhouette overlap "
+               f"{sil_iou:.2f}, {len(dec.regions)} colour region(s)).")
+    if low:
+        message = f"Low confidence ({confidence:.2f}). " + message + " " + advice
+    timings["total"] = time.perf_counter() - t0
+    progress(1.0, "done")
+    return scene, {"confidence": confidence, "mask": mask, "low_confidence": low,
+                   "message": message, "advice": advice, "shapes": [], "silhouette": sil,
+                   "silhouette_iou": sil_iou, "timings": timings, "segmentation": method,
+                   "regions": len(dec.regions), "hue_clusters": len(dec.regions),
+                   "refined": refine_seconds > 0, "method": "explain", "look": rep.look,
+                   "renders": rep.renders, "pruned": rep.pruned}
+
+
+def _advice(low: bool, sil_iou: float, dec, budget: float, method: str) -> str:
+    if not low:
+        return ""
+    tips = []
+    if budget < 2:
+        tips.append("run Load image again with a longer refinement (2 s or 'until I stop it')")
+    if not dec.flat:
+        tips.append("the object was separated by colour statistics (" + method + "): a picture "
+                    "on a plain background, or one with transparency, separates exactly")
+    if sil_iou < 0.8:
+        tips.append("select the shape in the outliner and adjust its size and rotation in the "
+                    "inspector, or add the missing part with Add shape")
+    return "Try: " + "; ".join(tips) + "." if tips else ""
+
+
+def _explain_fail(message, mask=None):
+    scene, info = _fail(message, mask=mask)
+    info["method"] = "explain"
+    info["advice"] = ("Use a picture of one object on a plain or transparent background, "
+                      "or open a rendered view (File > Render image).")
+    return scene, info
