@@ -238,7 +238,9 @@ def sdPyramid(p: Tensor, h: Tensor) -> Tensor:
     b = m2 * (qx + 0.5 * t) * (qx + 0.5 * t) + (qy - m2 * t) * (qy - m2 * t)
     d2 = torch.where(torch.minimum(qy, -qx * m2 - qy * 0.5) > 0.0, torch.zeros_like(a),
                      torch.minimum(a, b))
-    return sqrt0((d2 + qz * qz) / m2) * sign(torch.maximum(qz, -py))
+    sides = sqrt0((d2 + qz * qz) / m2) * sign(torch.maximum(qz, -py))
+    base = length(vec3(torch.clamp(px, min=0.0), py, torch.clamp(pz, min=0.0)))
+    return torch.where(py < 0.0, base, torch.maximum(sides, -py))
 
 
 def _edge2(e: Tensor, pe: Tensor) -> Tensor:

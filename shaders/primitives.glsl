@@ -240,6 +240,8 @@ float sdOctahedron(vec3 p, float s) {
 }
 
 // 26: pyramid of height h over the unit square base centred at the origin in y = 0. Exact.
+// IQ's form measures the four sides only; the last two lines add the base: below y = 0 the
+// nearest point of the solid is on the base square, inside the base may be nearer than a side.
 float sdPyramid(vec3 p, float h) {
     float m2 = h * h + 0.25;
     p.xz = abs(p.xz);
@@ -251,7 +253,8 @@ float sdPyramid(vec3 p, float h) {
     float a = m2 * (q.x + s) * (q.x + s) + q.y * q.y;
     float b = m2 * (q.x + 0.5 * t) * (q.x + 0.5 * t) + (q.y - m2 * t) * (q.y - m2 * t);
     float d2 = min(q.y, -q.x * m2 - q.y * 0.5) > 0.0 ? 0.0 : min(a, b);
-    return sqrt((d2 + q.z * q.z) / m2) * sign(max(q.z, -p.y));
+    float sides = sqrt((d2 + q.z * q.z) / m2) * sign(max(q.z, -p.y));
+    return p.y < 0.0 ? length(vec3(max(p.x, 0.0), p.y, max(p.z, 0.0))) : max(sides, -p.y);
 }
 
 // 27: unsigned distance to the triangle (ax, ay, az), (bx, by, bz), (cx, cy, cz).
