@@ -2,7 +2,8 @@
 
 Every stratum is a pure function of its name and size: scenes come from ``sdfcore.dataset``
 with a fixed seed (none shared with training, whose data seed is 1000), images are rendered at
-128x128 full frame, and effects (noise, JPEG, clutter, occlusion) use their own fixed seeds.
+128x128 full frame, and effects (noise, JPEG, clutter, occlusion, photo: ``photo_scene``) use
+their own fixed seeds.
 """
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ class Stratum:
     min_count: int = 1
     effect: str = ""
     in_distribution: bool = True
+    min_pixels: int = 20        # of the object in the 128x128 frame
 
 
 STRATA = (
@@ -38,6 +40,10 @@ STRATA = (
     Stratum("more than slots", 7009, {"max_shapes": 10, "randomize_count": False,
                                       "operations": (0,)}, in_distribution=False),
     Stratum("other camera", 7010, {"vary_camera": True}, in_distribution=False),
+    # a photo taken to be modelled frames its object: >= 2% of the frame (18x18 pixels); the
+    # renderer's full lighting (sky light, shadows, occlusion) is closer to a photo's than Lambert
+    Stratum("photo-like", 7011, {"max_shapes": 3, "lighting": "full"}, effect="photo",
+            in_distribution=False, min_pixels=328),
 )
 BY_NAME = {s.name: s for s in STRATA}
 
@@ -77,6 +83,9 @@ def apply_effect(img: np.ndarray, mask: np.ndarray, effect: str, rng) -> np.ndar
             cy = y0 if rng.random() < 0.5 else y1 - bh
             out[cy:cy + bh, cx:cx + bw] = (110, 110, 110)
         return out
+    if effect == "photo":
+        from .photo_scene import photo_like
+        return photo_like(img, mask, rng)
     raise ValueError(f"unknown image effect {effect!r}")
 
 
@@ -93,7 +102,7 @@ def build(stratum: Stratum, count: int, progress=None, cancel=None) -> dict:
         batch = [s for s in batch if len(s.shapes) >= stratum.min_count]
         col, msk = data.render_scenes(batch, TEST_SIZE, cancel=cancel)
         for s, c, m in zip(batch, col, msk):
-            if m.sum() >= 20 and len(scenes) < count:
+            if m.sum() >= stratum.min_pixels and len(scenes) < count:
                 scenes.append(s)
                 images.append(c)
                 masks.append(m)
