@@ -268,16 +268,30 @@ def pack_shapes(scene: Scene, spheres=None, capacity: int | None = None, transfo
     out = np.zeros((capacity or max(n, 1), FLOATS_PER_SHAPE), np.float32)
     if not n:
         return out
+    out[:n] = pack_records(rot, pos, [s.dims for s in shapes], [s.rgb for s in shapes],
+                           [s.blend * BLEND_SCALE for s in shapes], [c for c, _ in spheres],
+                           [r for _, r in spheres])
+    return out
+
+
+def pack_records(rot, pos, dims, rgb, k, centres, radii) -> np.ndarray:
+    """Shape records (n, 36) float32 from per-shape arrays: rotations (n, 3, 3), positions,
+    dims (n, 12), colours, smoothing widths k, bounding spheres (centres (n, 3), radii; inf
+    for unbounded). The one packer of the record ``shapes_block`` declares."""
+    rot, pos = np.asarray(rot, float), np.asarray(pos, float)
+    n = len(rot)
+    out = np.zeros((n, FLOATS_PER_SHAPE), np.float32)
     inv = np.zeros((n, 4, 4))
     inv[:, :3, :3] = rot.transpose(0, 2, 1)
     inv[:, :3, 3] = -np.einsum("nji,nj->ni", rot, pos)
     inv[:, 3, 3] = 1.0
-    out[:n, 0:16] = inv.transpose(0, 2, 1).reshape(n, 16)      # GLSL matrices are column-major
-    out[:n, 16:28] = [s.dims for s in shapes]
-    out[:n, 28:31] = [s.rgb for s in shapes]
-    out[:n, 31] = [s.blend * BLEND_SCALE for s in shapes]
-    out[:n, 32:35] = [c for c, _ in spheres]
-    out[:n, 35] = [r if math.isfinite(r) else 1e30 for _, r in spheres]
+    out[:, 0:16] = inv.transpose(0, 2, 1).reshape(n, 16)      # GLSL matrices are column-major
+    out[:, 16:28] = dims
+    out[:, 28:31] = rgb
+    out[:, 31] = k
+    out[:, 32:35] = centres
+    radii = np.asarray(radii, float)
+    out[:, 35] = np.where(np.isfinite(radii), radii, 1e30)
     return out
 
 

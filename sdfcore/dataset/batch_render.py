@@ -183,7 +183,7 @@ class BatchRenderer:
             fbo = self._framebuffer(width, height, False, tag="sky")[0]
             fbo.use()
             fbo.scissor = None
-            self.renderer.set_uniforms(prog, scene, width, height)
+            self.write_uniforms(prog, self.renderer.uniform_values(scene, width, height))
             prog["u_count"].value = 0
             ubo = self.ctx.buffer(reserve=FLOATS_PER_SLOT * 4 * 64)
             try:
@@ -206,13 +206,30 @@ class BatchRenderer:
         render time). The choice depends on the scene alone, so an image always comes from the
         same program; and the programs compute the same numbers (same code per type, same fold).
         """
+        return self.key_for_types(key, {s.index for s in scene.visible_shapes()})
+
+    @staticmethod
+    def key_for_types(key: SlotProgramKey, present) -> SlotProgramKey:
+        """scene_key for a scene whose visible shapes have the primitive types `present`."""
         n = max(1, min(key.blocks, len(key.types) // MIN_BLOCK))
         if n == 1:
             return SlotProgramKey(key.types, key.ops, key.slots)
-        present = {s.index for s in scene.visible_shapes()}
+        present = set(present)
         used = {b for b in range(n) if present & set(key.types[b::n])}
         types = tuple(t for i, t in enumerate(key.types) if i % n in used)
         return SlotProgramKey(types or key.types[:1], key.ops, key.slots)
+
+    def write_uniforms(self, prog, values: dict) -> None:
+        """Set the uniforms whose value differs from the last one written to this program
+        (tiles of one batch share most of them: writing all cost more than drawing)."""
+        last = _LAST_UNIFORMS.setdefault(self.ctx, {}).setdefault(prog.glo, {})
+        for name, value in values.items():
+            if last.get(name, _UNSET) == value:
+                continue
+            member = prog.get(name, None)   # the compiler drops uniforms a program does not use
+            if member is not None:
+                member.value = value
+            last[name] = value
 
     # --- what a tile shows; a subclass may show a window of the camera's frame instead --------
     def tile_uniforms(self, scene: Scene, width: int, height: int) -> dict:
@@ -291,8 +308,7 @@ class BatchRenderer:
                     continue
                 x, y = (t % b.cols) * b.width, (t // b.cols) * b.height
                 prog, vao = self._program_for(k)
-                self.renderer.set_uniforms(prog, sc, b.width, b.height,
-                                           values=self.tile_uniforms(sc, b.width, b.height))
+                self.write_uniforms(prog, self.tile_uniforms(sc, b.width, b.height))
                 prog["u_count"].value = len(sc.visible_shapes())
                 b.ubo.bind_to_uniform_block(0, offset=j * b.stride,
                                             size=k.slots * FLOATS_PER_SLOT * 4)
@@ -395,7 +411,10 @@ def gl_finish() -> None:
     _gl_entry("glFinish")()
 
 
-def screen_rect(scene: Scene, width: int, height: int, pad: int = 2, window=None):
+_UNIT_CUBE = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
+
+
+def screen_rect(scene: Scene, width: int, height: int, pad: int = 2, window=None, basis=None):
     """Pixel rectangle (x, y, w, h), GL's bottom-left origin, outside which no ray can hit.
 
     Every surface lies inside the union shapes' boxes (intersect and subtract only remove; a
@@ -406,7 +425,7 @@ def screen_rect(scene: Scene, width: int, height: int, pad: int = 2, window=None
     the view, in tangent units (a ray of tile NDC (x, y) goes along f + (ox + x hx) r +
     (oy + y hy) u); default the camera's whole frame.
     """
-    p = projected_box_corners(scene)
+    p = projected_box_corners(scene, basis)
     if p is None:
         return None
     if isinstance(p, str):
@@ -426,14 +445,13 @@ def screen_rect(scene: Scene, width: int, height: int, pad: int = 2, window=None
     return (x0, y0, x1 - x0, y1 - y0)
 
 
-def projected_box_corners(scene: Scene):
+def projected_box_corners(scene: Scene, basis=None):
     """The union shapes' grown local boxes' corners in tangent units (x / z, y / z on the
     camera's right and up axes), (N, 2); None when no shape is visible; 'all' when a box
     reaches behind the camera or a shape is unbounded."""
     from ..scene import BLEND_SCALE
     cam = scene.camera
-    f, r, u = cam.basis()
-    unit = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
+    f, r, u = basis if basis is not None else cam.basis()
     pts = []
     for s in scene.visible_shapes():
         if s.op != Op.UNION:
@@ -442,7 +460,7 @@ def projected_box_corners(scene: Scene):
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
             return "all"
         grow = s.blend * BLEND_SCALE + 1e-3
-        local = (lo - grow) + unit * (hi - lo + 2 * grow)
+        local = (lo - grow) + _UNIT_CUBE * (hi - lo + 2 * grow)
         rel = local @ s.rotation_matrix().T + np.asarray(s.position) - np.asarray(cam.position)
         z = rel @ f
         if z.min() <= 1e-3:
@@ -466,6 +484,9 @@ def key_for(scenes: list[Scene]) -> SlotProgramKey:
 
 
 _PROGRAMS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()   # per GL context
+# the values last written to each slot program's uniforms (all writes go through write_uniforms)
+_LAST_UNIFORMS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_UNSET = object()
 _DEFAULT: BatchRenderer | None = None
 
 

@@ -110,10 +110,12 @@ def score_scenes(preds, gts, images, times, extra=None) -> list[dict]:
 def run_cnn(stratum_data, weights=None, max_shapes=None):
     from .predict import predict_image
     preds, times, extra = [], [], []
-    predict_image(stratum_data["images"][0], weights=weights)          # warm-up
+    predict_image(stratum_data["images"][0], weights=weights, method="cnn",
+                  refine_seconds=0)                                   # warm-up
     for img in stratum_data["images"]:
         t = time.perf_counter()
-        scene, info = predict_image(img, weights=weights, max_shapes=max_shapes)
+        scene, info = predict_image(img, weights=weights, max_shapes=max_shapes, method="cnn",
+                                    refine_seconds=0)
         times.append(time.perf_counter() - t)
         preds.append(scene)
         extra.append({"cnn_time": info["timings"].get("cnn", math.nan),
@@ -124,10 +126,11 @@ def run_cnn(stratum_data, weights=None, max_shapes=None):
 def run_refined(stratum_data, budget, count, weights=None):
     from .predict import predict_image
     preds, times = [], []
-    predict_image(stratum_data["images"][0], weights=weights, refine_seconds=0.2)   # warm-up
+    predict_image(stratum_data["images"][0], weights=weights, refine_seconds=0.2,
+                  method="cnn")                                       # warm-up
     for img in stratum_data["images"][:count]:
         t = time.perf_counter()
-        scene, _ = predict_image(img, weights=weights, refine_seconds=budget)
+        scene, _ = predict_image(img, weights=weights, refine_seconds=budget, method="cnn")
         times.append(time.perf_counter() - t)
         preds.append(scene)
     return preds, times

@@ -55,23 +55,34 @@ def _read(image_path_or_array):
         return f"the image could not be read: {type(e).__name__}: {e}"
 
 
-def cnn_seed_shapes(rgb, mask, method, dec, weights=None) -> dict:
-    """The multi-slot CNN's shapes as extra starts, each given to the region of nearest hue."""
+def cnn_seed_shapes(rgb, mask, method, dec, weights=None, top: int = 3) -> tuple[dict, dict]:
+    """The multi-slot CNN's reading as starts: ({region: [ShapeHyp]}, {region: {type: prob}}).
+    Each CNN shape goes to the region of nearest hue; its pose also seeds its `top` likeliest
+    types (sized to the region later), and those types' probabilities weigh the search's starts."""
     from .explain.hypothesis import from_shape
     from .hues import HueCluster, hue_distance
     from .predict_cnn import cnn_proposals, framed
     crop, _cmask, _window, desc = framed(rgb, mask, method)
     clusters = [HueCluster(r.hsv[0] * 360.0, r.pixels / max(1, mask.sum()))
                 for r in dec.regions] if dec.flat else []
-    scene, _info, _model = cnn_proposals(crop, desc, clusters, weights)
+    scene, info, model = cnn_proposals(crop, desc, clusters, weights)
     seeds: dict = {}
+    priors: dict = {}
     if not scene.shapes or not dec.regions:
-        return seeds
-    for s in scene.shapes:
+        return seeds, priors
+    for s, si in zip(scene.shapes, info):
         h = s.hsv[0] * 360.0
         r = min(dec.regions, key=lambda r: hue_distance(r.hsv[0] * 360.0, h))
-        seeds.setdefault(r.label, []).append(from_shape(s, scene.camera, r.label))
-    return seeds
+        hyp = from_shape(s, scene.camera, r.label)
+        seeds.setdefault(r.label, []).append(hyp)
+        probs = np.asarray(si["type_probs"], float)
+        prior = priors.setdefault(r.label, {})
+        for j in np.argsort(-probs)[:top]:
+            t = int(model.cfg.types[j])
+            prior[t] = max(prior.get(t, 0.0), float(probs[j]))
+            if t != hyp.index:
+                seeds[r.label].append(hyp.copy(index=t, dims=np.zeros(0)))   # sized later
+    return seeds, priors
 
 
 def predict_explain(image_path_or_array, *, refine_seconds=2.0, max_shapes=None, progress=None,
@@ -103,14 +114,14 @@ def predict_explain(image_path_or_array, *, refine_seconds=2.0, max_shapes=None,
     timings["decompose"] = time.perf_counter() - t0
     camera = camera or Camera()
     light = light or Light(direction=ORIGINAL_LIGHT)
-    seeds = {}
+    seeds, priors = {}, {}
     if cnn_seeds:
         progress(0.1, "proposing shapes")
         t1 = time.perf_counter()
         try:
-            seeds = cnn_seed_shapes(rgb, mask, method, dec, weights)
+            seeds, priors = cnn_seed_shapes(rgb, mask, method, dec, weights)
         except (FileNotFoundError, ValueError):
-            seeds = {}          # no weights: the render-and-compare starts alone still work
+            seeds, priors = {}, {}   # no weights: the render-and-compare starts alone work
         timings["cnn"] = time.perf_counter() - t1
     check(cancel)
     progress(0.15, "explaining the image")
@@ -120,7 +131,7 @@ def predict_explain(image_path_or_array, *, refine_seconds=2.0, max_shapes=None,
     budget = refine_seconds
     if math.isfinite(budget) and budget > 0:
         budget = max(0.0, budget - (time.perf_counter() - t0) - FINAL_CHECK_S)
-    scene, rep = explain(dec, camera, light, budget, seeds=seeds,
+    scene, rep = explain(dec, camera, light, budget, seeds=seeds, priors=priors,
                          rng=np.random.default_rng(seed), cancel=cancel, stop=stop,
                          on_update=on_update,
                          progress=lambda f, m: progress(0.15 + 0.75 * f, m))

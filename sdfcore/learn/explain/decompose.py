@@ -3,9 +3,11 @@
 Every generated shape has one saturated hue and Lambert light only scales it, so on a render the
 object's lit pixels fall into a few hue clusters (``hues.hue_clusters``), one per shape the image
 shows (a subtracted shape shows too: its cut face takes the cutter's colour). Each object pixel
-takes the cluster of the nearest hue; pixels whose hue cannot be read (facing away from the
-light, so black, or desaturated at a blend's mixed band) take the region of the nearest pixel
-that has one. Photos (not flat-coloured) go through ``photo_colours.flat_regions`` when it is
+takes the cluster of the nearest hue. Pixels too dark to read a hue from (facing away from the
+light: black under the original look) are labelled ``DARK``: any shape may show there, which
+scoring leaves to the shading (giving them the nearest region's label instead put a box's
+unlit face in the region of a shape behind it). Desaturated pixels (a blend's mixed band)
+take the region of the nearest readable pixel. Photos (not flat-coloured) go through ``photo_colours.flat_regions`` when it is
 there: colours quantised to the few flat colours the segment holds.
 
 A pixel's brightness is kept too: for the original look it is the cosine between the surface's
@@ -21,6 +23,9 @@ import numpy as np
 from ..hues import MIN_SATURATION, MIN_VALUE, hue_clusters, hue_degrees, hue_distance
 
 
+DARK = 255                # label of object pixels whose hue cannot be read
+
+
 @dataclass
 class Region:
     label: int                    # 1..K in `labels`
@@ -33,11 +38,22 @@ class Region:
 class Decomposition:
     rgb: np.ndarray               # float32 HxWx3, 0..1
     mask: np.ndarray              # bool HxW: the object
-    labels: np.ndarray            # int16 HxW: 0 background, k = regions[k - 1]
+    labels: np.ndarray            # int16 HxW: 0 background, k = regions[k - 1], DARK
     value: np.ndarray             # float32 HxW: brightness (max channel), 0..1
     regions: list[Region] = field(default_factory=list)
     method: str = ""              # how the object was separated
     flat: bool = True             # a render of flat saturated shapes (else a photo)
+
+    def extent(self, label: int) -> np.ndarray:
+        """A region's pixels with the DARK pixels nearest to it: where a shape explaining it
+        starts (its lit pixels alone sit off-centre, towards the light)."""
+        known = (self.labels > 0) & (self.labels != DARK)
+        if not known.any():
+            return self.mask.copy()
+        from scipy import ndimage
+        _, (iy, ix) = ndimage.distance_transform_edt(~known, return_indices=True)
+        nearest = self.labels[iy, ix]
+        return self.mask & (nearest == label)
 
     @property
     def hues(self) -> list[float]:
@@ -48,9 +64,10 @@ def _fill_unlabelled(labels: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """Object pixels without a label take the nearest labelled pixel's label."""
     from scipy import ndimage
     todo = mask & (labels == 0)
-    if not todo.any() or not (labels > 0).any():
+    known = (labels > 0) & (labels != DARK)
+    if not todo.any() or not known.any():
         return labels
-    _, (iy, ix) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+    _, (iy, ix) = ndimage.distance_transform_edt(~known, return_indices=True)
     out = labels.copy()
     out[todo] = labels[iy[todo], ix[todo]]
     return out
@@ -80,6 +97,8 @@ def label_by_hue(rgb: np.ndarray, mask: np.ndarray, centres_deg: list[float]) ->
     d = np.abs(h[:, None] - c[None, :]) % 360.0
     d = np.minimum(d, 360.0 - d)
     labels[readable] = 1 + np.argmin(d, 1)
+    dark = mask & (mx <= MIN_VALUE)
+    labels[dark] = DARK
     return _fill_unlabelled(labels, mask)
 
 
@@ -100,10 +119,11 @@ def decompose_image(rgb: np.ndarray, mask: np.ndarray, method: str = "") -> Deco
         labels, regions = _photo_regions(rgb, mask)
     regions = [r for r in regions if r.pixels > 0]
     keep = {r.label: i + 1 for i, r in enumerate(regions)}
-    relabel = np.zeros(int(labels.max()) + 1 if labels.size else 1, np.int16)
+    relabel = np.zeros(DARK + 1, np.int16)
     for old, new in keep.items():
         relabel[old] = new
-    labels = relabel[labels]
+    relabel[DARK] = DARK
+    labels = relabel[np.clip(labels, 0, DARK)]
     for i, r in enumerate(regions, 1):
         r.label = i
         r.components = _components(labels, i)

@@ -85,12 +85,12 @@ class ShapeHyp:
         """What describing it costs: type, operation, 3 position, 3 rotation, the free slots."""
         return 8 + len(self.dims)
 
-    def shape(self, camera: Camera, hsv) -> Shape:
+    def shape(self, camera: Camera, hsv, basis=None) -> Shape:
         p = prims.get(self.index)
         dims = p.defaults()
         for s, v in zip(free_slots(self.index), self.dims):
             dims[s.index] = float(np.clip(v, s.lo, s.hi))
-        f, r, u = camera.basis()
+        f, r, u = basis if basis is not None else camera.basis()
         centre = np.asarray(camera.position, float) + self.z * (f + self.tx * r + self.ty * u)
         rot = tuple(round(a, 3) for a in euler_from_matrix(quaternion_matrix(self.q)))
         return Shape(index=self.index, op=self.op, rotation=rot, dims=tuple(dims), hsv=tuple(hsv),
@@ -133,7 +133,8 @@ def sized_dims(index: int, radius: float) -> np.ndarray:
 
 def scene_of(hyps: list[ShapeHyp], base: Scene, hsv_of) -> Scene:
     """A Scene of the hypotheses with `base`'s camera, light and settings; `hsv_of(region)`."""
-    shapes = [h.shape(base.camera, hsv_of(h.region)) for h in hyps]
+    basis = base.camera.basis()
+    shapes = [h.shape(base.camera, hsv_of(h.region), basis) for h in hyps]
     if shapes:
         shapes[0] = shapes[0].copy(op=Op.UNION)
     return Scene(shapes=shapes, camera=base.camera, light=base.light, settings=base.settings)

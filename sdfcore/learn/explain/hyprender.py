@@ -52,6 +52,7 @@ class WindowRenderer(BatchRenderer):
         super().__init__(renderer)
         self.window = window
         self._shared: dict = {}
+        self._basis = None
 
     def tile_uniforms(self, scene: Scene, width: int, height: int) -> dict:
         # hypotheses of one image share camera, light and settings objects: their uniforms are
@@ -59,20 +60,37 @@ class WindowRenderer(BatchRenderer):
         key = (scene.camera, scene.light, scene.settings, width, self.window)
         shared = self._shared.get("values")
         if shared is None or any(a is not b for a, b in zip(key, self._shared["key"])):
-            shared = self.renderer.uniform_values(scene, width, height)
+            from .packed import PackedScene
+            bare = PackedScene(scene.camera, scene.light, scene.settings, [])
+            shared = self.renderer.uniform_values(bare, width, height)   # per-tile ones below
             f, r, u = scene.camera.basis()
             w = self.window
             shared["u_cam_fwd"] = tuple(f + w.ox * r + w.oy * u)
             shared["u_tan_half_fov"] = w.h       # square tiles: the window's half side
             self._shared = {"key": key, "values": shared}
         values = dict(shared)
-        values["u_step_scale"] = codegen.step_scale(scene)
-        values["u_bound"] = codegen.scene_bound(scene)
+        from .packed import PackedScene
+        if isinstance(scene, PackedScene):
+            values["u_step_scale"], values["u_bound"] = scene.step_scale, scene.bound
+        else:
+            values["u_step_scale"] = codegen.step_scale(scene)
+            values["u_bound"] = codegen.scene_bound(scene)
         return values
+
+    def _sky(self, pkey, scene, width: int, height: int) -> np.ndarray:
+        # hypotheses are compared on their shapes' pixels only: no sky pass, no sky copy
+        key = ("blank", width, height)
+        sky = self._skies.get(key)
+        if sky is None:
+            sky = self._skies[key] = np.zeros((height, width, 3), np.uint8)
+        return sky
 
     def tile_rect(self, scene: Scene, width: int, height: int):
         w = self.window
-        return screen_rect(scene, width, height, window=(w.ox, w.oy, w.h * width / height, w.h))
+        if self._basis is None or self._basis[0] is not scene.camera:
+            self._basis = (scene.camera, scene.camera.basis())
+        return screen_rect(scene, width, height, window=(w.ox, w.oy, w.h * width / height, w.h),
+                           basis=self._basis[1])
 
 
 _RENDERERS: dict = {}
@@ -85,6 +103,24 @@ def window_renderer(window: Window) -> WindowRenderer:
         r = _RENDERERS["default"] = WindowRenderer(window)
     r.window = window
     return r
+
+
+def render_packed(batches, window: Window):
+    """Render packed atlas passes (``packed.pack_batch``), yielding (colour, ids) per pass.
+    `batches` is an iterator: the next pass is packed while llvmpipe renders this one (one
+    atlas framebuffer, so a pass is collected before the next is submitted)."""
+    r = window_renderer(window)
+    it = iter(batches)
+    b = next(it, None)
+    while b is not None:
+        r.submit(b)
+        try:
+            nxt = next(it, None)
+        except BaseException:
+            r.discard(b)
+            raise
+        yield r.collect(b)
+        b = nxt
 
 
 def render_hypotheses(scenes: list[Scene], window: Window, res: int,

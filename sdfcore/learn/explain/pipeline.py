@@ -21,7 +21,8 @@ import numpy as np
 from ... import primitives as prims
 from ...scene import Light, Op, RenderSettings, Scene
 from .decompose import Decomposition
-from .search import Candidate, Evaluator, evolve, starts
+from .hypothesis import sized_dims
+from .search import Candidate, Clock, Evaluator, evolve, starts
 from .score import make_target
 
 RES = 32                     # scoring tile side while searching, pixels
@@ -31,6 +32,9 @@ MDL_PIXELS_PER_PARAM = 0.5   # tile pixels a parameter must explain to be worth 
 FOCUS_SHARE = 0.45           # of the budget, for fitting each region alone (several regions)
 MIN_SEARCH = 0.05            # seconds: below this a budget only ranks the starts
 SCHEDULE_CAP = 5.0           # "until stopped": the type schedule runs as for this budget
+STARTS = 6                   # random rotations per type, for a type the proposer finds likely
+FEW_STARTS = 2               # ... for the others
+POLISH_SIGNATURES = 2        # type/operation lists polished side by side
 OPS = (int(Op.UNION), int(Op.SUBTRACT), int(Op.INTERSECT))
 
 
@@ -45,11 +49,13 @@ class Report:
     pruned: int = 0
 
 
-def search_settings(original_look: bool, res: int, window_h: float, z0: float) -> RenderSettings:
+def search_settings(original_look: bool, pixel: float, z0: float) -> RenderSettings:
+    """Settings of hypothesis renders; `pixel`: the input image's pixel footprint (tangent
+    units), so a silhouette's edge lands where the image's renderer put it."""
     st = RenderSettings(original_look=original_look, shadows=not original_look,
                         ambient_occlusion=not original_look)
     st.max_steps = 96
-    st.hit_epsilon = 0.25 * 2 * window_h / res
+    st.hit_epsilon = 0.25 * pixel
     st.max_distance = float(z0 + 20.0)
     return st
 
@@ -57,7 +63,7 @@ def search_settings(original_look: bool, res: int, window_h: float, z0: float) -
 def region_start(dec: Decomposition, label: int, camera, z: float):
     """(tx, ty, radius): the region's centroid ray and the world radius its area implies at z."""
     h, w = dec.mask.shape
-    ys, xs = np.nonzero(dec.labels == label)
+    ys, xs = np.nonzero(dec.extent(label))
     tan = math.tan(math.radians(camera.fov_y) / 2)
     px = 2 * tan / h
     tx = (xs.mean() + 0.5 - w / 2) * px
@@ -67,8 +73,11 @@ def region_start(dec: Decomposition, label: int, camera, z: float):
 
 
 def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=None, seeds=None,
+            priors=None, renders: int | None = None,
             rng=None, cancel=None, stop=None, on_update=None, progress=None) -> tuple[Scene, Report]:
-    """The scene that best explains `dec` within `seconds` (math.inf: until `stop` is set)."""
+    """The scene that best explains `dec` within `seconds` (math.inf: until `stop` is set).
+    `seeds` {region: [ShapeHyp]}: extra starts (a hypothesis with no dims is sized to the
+    region); `priors` {region: {type: p}}: types a proposer found likely get more starts."""
     from ...jobs import no_progress
     progress = progress or no_progress
     rng = rng or np.random.default_rng(0)
@@ -81,20 +90,17 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
     z0 = float(np.linalg.norm(np.asarray(camera.position) - np.asarray(camera.target)))
     z_range = (max(0.5, z0 - 3.0), z0 + 3.0)
     target = make_target(dec, camera.fov_y, RES)
+    pixel = 2 * math.tan(math.radians(camera.fov_y) / 2) / dec.mask.shape[0]
     hsv = {r.label: r.hsv for r in regions}
     base = Scene(camera=camera, light=light,
-                 settings=search_settings(True, RES, target.window.h, z0))
+                 settings=search_settings(True, pixel, z0))
     finite = math.isfinite(seconds)
-    deadline = t0 + (seconds if finite else 1e9)
+    clock = Clock(seconds if finite else 1e12, renders if finite else None, stop)
     hsv_of = lambda k: hsv.get(k, (0, 0, 1))       # noqa: E731
     slots = max(4, len(regions))
 
     def evaluator(tgt, scene):
-        ev = Evaluator(tgt, scene, hsv_of, deadline, cancel, types=types, slots=slots)
-        if stop is not None:
-            base_left = ev.left
-            ev.left = lambda: -1.0 if stop.is_set() else base_left()
-        return ev
+        return Evaluator(tgt, scene, hsv_of, clock, cancel, types=types, slots=slots)
     ev = evaluator(target, base)
     sched = seconds if finite else SCHEDULE_CAP
     searching = seconds >= MIN_SEARCH
@@ -117,9 +123,13 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
     focus_budget = search_sched * (1.0 if single else FOCUS_SHARE)
     for r in by_size:
         tx, ty, radius = region_start(dec, r.label, camera, z0)
+        prior = (priors or {}).get(r.label, {})
         pop = starts(r.label, types, radius, tx, ty, z0, rng,
-                     **({} if searching else {"per_type": 1}))
-        pop += [Candidate([h]) for h in seeds.get(r.label, [])]
+                     per_type=_starts_per_type(types, prior, searching))
+        for h in seeds.get(r.label, []):
+            if len(h.dims) == 0:
+                h = h.copy(dims=sized_dims(h.index, radius))
+            pop.append(Candidate([h]))
         share = focus_budget * (max(r.pixels / total_px, 0.5 / len(regions)))
         if single and searching:
             rep.look = _choose_look(pop, ev, base, target, dec)
@@ -138,25 +148,25 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
         pool = [_assemble(by_size, fitted, ev, rep)]
         rep.stages["assemble"] = time.perf_counter() - t0
         publish(pool[0], force=True)
-        left = (t0 + search_sched) - time.perf_counter()
+        left = search_sched - clock.now()
         if searching and left > 0:
             pool += [Candidate([h.copy() for h in pool[0].shapes], 0.5) for _ in range(3)]
             pool = evolve(pool, ev, left, rng, extent, z_range, ops=OPS, on_best=publish)
         rep.stages["joint"] = time.perf_counter() - t0
     if searching:
-        # polish the best signature's best few at the finer resolution
+        # polish the two best signatures' best two at the finer resolution; the simpler wins
+        # a near tie (a sphere and a capsule of no length draw the same pixels)
         target = make_target(dec, camera.fov_y, POLISH_RES)
         fine = Scene(camera=camera, light=light, settings=search_settings(
-            rep.look == "original", POLISH_RES, target.window.h, z0))
+            rep.look == "original", pixel, z0))
         ev_fine = evaluator(target, fine)
         ev_fine.renders, ev_fine.seconds = ev.renders, ev.seconds
         ev = ev_fine
-        top = [c for c in pool if c.signature == pool[0].signature][:3]
-        pop = [Candidate([h.copy() for h in c.shapes], c.step) for c in top]
-        left = (t0 + sched) - time.perf_counter() if finite else 1e9
+        pop = [Candidate([h.copy() for h in c.shapes], c.step) for c in polish_pool(pool)]
+        left = sched - clock.now() if finite else 1e12
         pop = evolve(pop, ev, max(left, 0.0), rng, target.window.h, z_range,
                      ops=None if single else OPS, on_best=publish)
-        best = pop[0]
+        best = min(pop, key=description_length)
         rep.stages["polish"] = time.perf_counter() - t0
     else:
         best = pool[0]
@@ -168,6 +178,15 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
     return _final_scene(best.shapes, camera, light, hsv), rep
 
 
+def _starts_per_type(types, prior: dict, searching: bool) -> dict:
+    """Random-rotation starts per type: a proposer's likely types (p >= 0.05) get the most."""
+    if not searching:
+        return {t: 1 for t in types}
+    if not prior:
+        return {t: STARTS for t in types}
+    return {t: (STARTS if prior.get(t, 0.0) >= 0.05 else FEW_STARTS) for t in types}
+
+
 def _choose_look(pop, ev, base, target, dec) -> str:
     """Original (Lambert only) or the full look. Lambert alone leaves faces turned from the
     light black, the full look's ambient never does; without such faces, whichever shades the
@@ -177,7 +196,7 @@ def _choose_look(pop, ev, base, target, dec) -> str:
     ev(pop)
     top = sorted(pop, key=lambda c: c.err)[:6]
     orig = np.mean([c.err for c in top])
-    full_settings = search_settings(False, target.res, target.window.h,
+    full_settings = search_settings(False, base.settings.hit_epsilon / 0.25,
                                     base.settings.max_distance - 20.0)
     keep = base.settings
     base.settings = full_settings
@@ -211,6 +230,28 @@ def _assemble(by_size, fitted, ev, rep) -> Candidate:
     return cand
 
 
+def polish_pool(pool: list[Candidate]) -> list[Candidate]:
+    """The best two of the best POLISH_SIGNATURES signatures, and of the simplest signature
+    among the next few if it is simpler than those: a sphere is also a capsule, round cone
+    or ellipsoid, a cylinder a frustum, and the simpler one may trail by a pixel or two
+    while the search is coarse."""
+    from .search import ranked_groups
+    groups = ranked_groups(pool, POLISH_SIGNATURES + 3, 2)
+    chosen = groups[:POLISH_SIGNATURES]
+    rest = groups[POLISH_SIGNATURES:]
+    if rest:
+        params = lambda g: sum(h.n_params for h in g[0].shapes)      # noqa: E731
+        simplest = min(rest, key=params)
+        if params(simplest) < min(params(g) for g in chosen):
+            chosen.append(simplest)
+    return [c for g in chosen for c in g]
+
+
+def description_length(c: Candidate) -> float:
+    """Image error in tile pixels plus what the scene's parameters cost."""
+    return c.err + MDL_PIXELS_PER_PARAM * sum(h.n_params for h in c.shapes)
+
+
 def prune(best: Candidate, ev, rep: Report) -> Candidate:
     """Drop shapes whose pixels are not worth their parameters (MDL), one at a time."""
     lam = MDL_PIXELS_PER_PARAM
@@ -223,8 +264,7 @@ def prune(best: Candidate, ev, rep: Report) -> Candidate:
             rest = [h.copy() for j, h in enumerate(best.shapes) if j != i]
             rest[0].op = Op.UNION
             trials.append(Candidate(rest, best.step))
-        ev.deadline = max(ev.deadline, time.perf_counter() + 1.0)   # pruning always finishes
-        ev(trials)
+        ev(trials)                      # pruning always finishes (it checks no clock)
         top = min(trials, key=lambda c: c.err + lam * sum(h.n_params for h in c.shapes))
         if top.err + lam * sum(h.n_params for h in top.shapes) <= cost:
             best = top

@@ -6,6 +6,7 @@ hypothesis scene is rendered with its shape ids; each shape stands for a region,
 gives a label per pixel too. The error, in pixels of the tile:
 
 - silhouette: object pixels left uncovered and background pixels covered, weight 1;
+  (``DARK`` pixels, too dark to read a hue from, accept any shape)
 - regions: covered object pixels showing the wrong region, weight ``REGION_WEIGHT``;
 - shading: where the regions agree, the brightness difference times ``SHADE_WEIGHT`` (Lambert
   light makes brightness the cosine between normal and light: the shape's 3D form).
@@ -15,11 +16,12 @@ may hide it (it can lie behind them), so they cost nothing either way.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .decompose import Decomposition
+from .decompose import DARK, Decomposition
 from .hyprender import Window
 
 REGION_WEIGHT = 1.0
@@ -52,15 +54,24 @@ def object_window(mask: np.ndarray, margin: float = MARGIN) -> tuple[float, floa
     return cx - side / 2, cy - side / 2, float(side)
 
 
-def make_target(dec: Decomposition, fov_y: float, res: int) -> Target:
+def make_target(dec: Decomposition, fov_y: float, max_res: int) -> Target:
+    """The decomposition at the tile's pixels. A tile pixel stands for one image pixel every
+    `k` (the smallest stride that fits the window in `max_res`), and its ray passes through
+    that pixel's centre: a render of the true scene then reproduces the image's samples
+    exactly, where sampling the image elsewhere (nearest or averaged) puts an error floor of
+    about half the silhouette's perimeter under every hypothesis, the true one included."""
     h, w = dec.mask.shape
     x0, y0, side = object_window(dec.mask)
-    win = Window.from_pixels(x0, y0, side, w, h, fov_y)
-    c = (np.arange(res) + 0.5) / res * side
-    xi = np.floor(x0 + c).astype(int)
-    yi = np.floor(y0 + c).astype(int)
-    inside = (xi[None, :] >= 0) & (xi[None, :] < w) & (yi[:, None] >= 0) & (yi[:, None] < h)
-    xs, ys = np.clip(xi, 0, w - 1), np.clip(yi, 0, h - 1)
+    k = max(1, math.ceil(side / max_res))
+    res = max(8, math.ceil(side / k))
+    c = k // 2
+    x0, y0 = math.floor(x0), math.floor(y0)
+    cols = x0 + k * np.arange(res) + c
+    rows = y0 + k * np.arange(res) + c
+    left, top = x0 + c + 0.5 - k / 2, y0 + c + 0.5 - k / 2
+    win = Window.from_pixels(left, top, res * k, w, h, fov_y)
+    inside = (cols[None, :] >= 0) & (cols[None, :] < w) & (rows[:, None] >= 0) & (rows[:, None] < h)
+    xs, ys = np.clip(cols, 0, w - 1), np.clip(rows, 0, h - 1)
     labels = np.where(inside, dec.labels[ys][:, xs], 0).astype(np.int16)
     value = np.where(inside, dec.value[ys][:, xs], 0).astype(np.float32)
     return Target(labels, value, win, res)
@@ -85,8 +96,9 @@ def errors(target: Target, colour: np.ndarray, ids: np.ndarray, region_of: np.nd
         agree = covered & obj
     else:
         sil = (covered != obj).sum((1, 2))
-        agree = covered & obj & (lab == t)
-        sil = sil + REGION_WEIGHT * (covered & obj & (lab != t)).sum((1, 2))
+        dark = t == DARK                        # any shape may show there: shading decides
+        agree = covered & obj & ((lab == t) | dark)
+        sil = sil + REGION_WEIGHT * (covered & obj & (lab != t) & ~dark).sum((1, 2))
     v = colour.max(-1).astype(np.float32) / 255.0
     shade = (np.abs(v - target.value[None]) * agree).sum((1, 2))
     return sil + SHADE_WEIGHT * shade

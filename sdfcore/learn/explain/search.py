@@ -11,6 +11,7 @@ halves as the budget runs down.
 """
 from __future__ import annotations
 
+import colorsys
 import math
 import time
 from dataclasses import dataclass
@@ -22,13 +23,36 @@ from ...scene import Op
 from ..ambiguity import is_length
 from .hypothesis import ShapeHyp, free_slots, random_quaternion, quat_multiply, scene_of, \
     sized_dims, small_rotation
-from .hyprender import render_hypotheses
+from .hyprender import render_packed, window_renderer
 from .score import errors
 
 BATCH = 96               # renders per GL batch (~60 ms at 48x48 here)
 STARTS_PER_TYPE = 6      # random rotations per type at the start
-KEEP_PER_TYPE = 3        # parents per type each round
-CHILDREN = 4             # per parent
+# (parents, children each) per signature by its rank this round: the leaders get most of a
+# round's renders, the rest enough to overtake if their basin is better (all signatures at
+# 3 x 4 spent 200 renders a round on 17 types, most of them hopeless)
+RANK_PLAN = ((3, 6), (3, 4), (2, 4), (1, 4), (1, 4), (1, 4), (1, 2))
+
+
+class Clock:
+    """The search's budget: wall seconds, or (for reproducible runs and tests) renders, each
+    render counting seconds / renders. `stop` (is_set()) ends it early; math.inf seconds
+    runs until stopped."""
+
+    def __init__(self, seconds: float, renders: int | None = None, stop=None):
+        self.seconds, self.renders, self.stop = seconds, renders, stop
+        self.t0 = time.perf_counter()
+        self.done = 0                   # renders so far
+
+    def now(self) -> float:
+        if self.renders:
+            return self.done * self.seconds / self.renders
+        return time.perf_counter() - self.t0
+
+    def left(self) -> float:
+        if self.stop is not None and self.stop.is_set():
+            return -1.0
+        return self.seconds - self.now()
 
 
 @dataclass(eq=False)
@@ -45,28 +69,33 @@ class Candidate:
 class Evaluator:
     """Renders candidates in batches and scores them against the target; counts its work."""
 
-    def __init__(self, target, base_scene, hsv_of, deadline: float, cancel=None, types=(),
+    def __init__(self, target, base_scene, hsv_of, clock: Clock, cancel=None, types=(),
                  slots: int = 4):
         self.target, self.base, self.hsv_of = target, base_scene, hsv_of
         # one program family for the whole search (a key per batch would compile per batch);
         # its types in blocks, so a scene's program holds only the blocks of its types
         self.key = SlotProgramKey(tuple(sorted(types)), (0, 1, 2), max(1, slots), blocks=4)
-        self.deadline, self.cancel = deadline, cancel
+        self.clock, self.cancel = clock, cancel
         self.renders = 0
         self.seconds = 0.0
 
     def left(self) -> float:
-        return self.deadline - time.perf_counter()
+        return self.clock.left()
 
     def __call__(self, cands: list[Candidate], focus: int | None = None) -> None:
         from ...jobs import check
-        for i in range(0, len(cands), BATCH):
-            check(self.cancel)
-            part = cands[i:i + BATCH]
-            t0 = time.perf_counter()
-            scenes = [scene_of(c.shapes, self.base, self.hsv_of) for c in part]
-            colour, ids = render_hypotheses(scenes, self.target.window, self.target.res,
-                                            self.key)
+        from .packed import pack_batch
+        if not cands:
+            return
+        check(self.cancel)
+        t0 = time.perf_counter()
+        parts = [cands[i:i + BATCH] for i in range(0, len(cands), BATCH)]
+        rgb = {k: colorsys.hsv_to_rgb(*self.hsv_of(k))
+               for k in {h.region for c in cands for h in c.shapes}}
+        renderer = window_renderer(self.target.window)
+        batches = (pack_batch(p, self.base, rgb, renderer, self.key, self.target.res)
+                   for p in parts)
+        for part, (colour, ids) in zip(parts, render_packed(batches, self.target.window)):
             smax = max(len(c.shapes) for c in part)
             region_of = np.zeros((len(part), smax + 1), np.int64)
             for j, c in enumerate(part):
@@ -75,7 +104,8 @@ class Evaluator:
             for c, e in zip(part, err):
                 c.err = float(e)
             self.renders += len(part)
-            self.seconds += time.perf_counter() - t0
+            self.clock.done += len(part)
+        self.seconds += time.perf_counter() - t0
 
 
 def mutate_shape(h: ShapeHyp, step: float, rng, extent: float, z_range) -> ShapeHyp:
@@ -116,37 +146,48 @@ def child(c: Candidate, rng, extent, z_range, ops=None) -> Candidate:
     return Candidate(shapes, step)
 
 
-def select(pool: list[Candidate], per_signature: int, signatures: int) -> list[Candidate]:
-    """The best `per_signature` of each of the best `signatures` signatures (type, op lists)."""
+def ranked_groups(pool: list[Candidate], signatures: int, per_signature: int = 3) -> list:
+    """Per signature (type, op lists) its best `per_signature`, best signature first, the
+    best `signatures` of them."""
     groups: dict = {}
     for c in sorted(pool, key=lambda c: c.err):
         g = groups.setdefault(c.signature, [])
         if len(g) < per_signature:
             g.append(c)
-    ranked = sorted(groups.values(), key=lambda g: g[0].err)[:max(1, signatures)]
-    return [c for g in ranked for c in g]
+    return sorted(groups.values(), key=lambda g: g[0].err)[:max(1, signatures)]
+
+
+def select(pool: list[Candidate], per_signature: int, signatures: int) -> list[Candidate]:
+    """The best `per_signature` of each of the best `signatures` signatures."""
+    return [c for g in ranked_groups(pool, signatures, per_signature) for c in g]
 
 
 def evolve(pop: list[Candidate], ev: Evaluator, seconds: float, rng, extent, z_range,
            focus=None, ops=None, rounds: int | None = None, on_best=None) -> list[Candidate]:
     """Rounds of select-and-mutate until `seconds` (or `rounds`) pass; the last pool, best
     first. Signatures kept shrink from all to 2 as the time runs out."""
-    t0 = time.perf_counter()
+    clock = ev.clock
+    t0 = clock.now()
     ev([c for c in pop if not math.isfinite(c.err)], focus)
     n_sig = len({c.signature for c in pop})
     best = min(pop, key=lambda c: c.err)
     k = 0
     while True:
-        used = time.perf_counter() - t0
+        used = clock.now() - t0
         if (rounds is not None and k >= rounds) or (rounds is None and used >= seconds) \
                 or ev.left() <= 0:
             break
         frac = used / seconds if seconds > 0 else 1.0
         keep_sig = max(2, int(round(n_sig * (1 - frac) ** 2)))
-        parents = select(pop, KEEP_PER_TYPE, keep_sig)
-        kids = [child(p, rng, extent, z_range, ops) for p in parents for _ in range(CHILDREN)]
+        parents, fathers = [], []
+        for rank, group in enumerate(ranked_groups(pop, keep_sig)):
+            n_par, n_kid = RANK_PLAN[min(rank, len(RANK_PLAN) - 1)]
+            for p in group[:n_par]:
+                parents.append(p)
+                fathers += [p] * n_kid
+        kids = [child(p, rng, extent, z_range, ops) for p in fathers]
         ev(kids, focus)
-        for kid, p in zip(kids, [p for p in parents for _ in range(CHILDREN)]):
+        for kid, p in zip(kids, fathers):
             if kid.err < p.err:          # success: a parent that works keeps a bolder step
                 p.step = min(3.0, p.step * 1.1)
         pop = parents + kids
@@ -160,12 +201,14 @@ def evolve(pop: list[Candidate], ev: Evaluator, seconds: float, rng, extent, z_r
 
 
 def starts(region: int, types, radius: float, tx: float, ty: float, z: float, rng,
-           per_type: int = STARTS_PER_TYPE) -> list[Candidate]:
-    """Every type at the region's centre and size, in `per_type` random rotations."""
+           per_type=STARTS_PER_TYPE) -> list[Candidate]:
+    """Every type at the region's centre and size, in random rotations: `per_type` of them
+    (an int, or {type: count})."""
     out = []
     for t in types:
         dims = sized_dims(t, radius)
-        for _ in range(per_type):
+        count = per_type.get(t, 1) if isinstance(per_type, dict) else per_type
+        for _ in range(count):
             out.append(Candidate([ShapeHyp(t, tx, ty, z, random_quaternion(rng), dims.copy(),
                                            region)]))
     return out
