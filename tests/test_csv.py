@@ -85,7 +85,8 @@ def test_legacy_subtract_reads_the_original_reversed_meaning():
 
 
 @pytest.mark.parametrize("row, column, message", [
-    (ORIGINAL_ROW.replace(",2,0,", ",99,0,"), "shape", "unknown shape index 99"),
+    (ORIGINAL_ROW.replace(",2,0,", ",99,0,"), "shape", "unknown shape index 99; known indices are 0..47"),
+    (ORIGINAL_ROW.replace("shape_7.png", " "), "filename", "filename is empty"),
     (ORIGINAL_ROW.replace(",2,0,", ",2,7,"), "operation", "unknown operation 7"),
     (ORIGINAL_ROW.replace(",3.1,", ",nan,"), "a", "not a finite number"),
     (ORIGINAL_ROW.replace(",3.1,", ",-3.1,"), "a", "outside"),
@@ -115,15 +116,100 @@ def test_errors_name_row_and_column(row, column, message):
     (HEADER + "\n" + ORIGINAL_ROW + ",9,9\n", "row 1 has 26 fields, the header 24"),
     (HEADER + ",hue\n" + ORIGINAL_ROW + ",0.5\n", "repeats column"),
     (HEADER + '\n"bottle.png,0,0\n', "malformed"),
+    # a quoted field with more after its closing quote: a lax reader would read '"1"3' as 13
+    (HEADER + "\n" + ORIGINAL_ROW.replace(",2,0,", ',"1"3,0,') + "\n", "malformed"),
 ])
 def test_file_level_errors(text, message):
     with pytest.raises(SceneError, match=message):
         csvio.parse(text)
 
 
-def test_missing_file_and_binary_file(tmp_path):
+CAMERA_HEADER = HEADER + ",blend,cam_x,cam_y,cam_z,cam_tx,cam_ty,cam_tz,cam_fov"
+
+
+@pytest.mark.parametrize("camera, column, message", [
+    ("nan,2,-8,0,0,0,60", "cam_x", "not a finite number"),
+    ("1,2,-8,0,inf,0,60", "cam_ty", "not a finite number"),
+    ("1,2,-8,0,0,0,0.5", "cam_fov", "field of view 0.5 outside"),
+    ("1,2,-8,0,0,0,179", "cam_fov", "field of view 179.0 outside"),
+    ("1,2,-8,1,2,-8,60", "cam_x", "camera position equals its target"),
+])
+def test_camera_columns_are_checked(camera, column, message):
+    with pytest.raises(SceneError, match=message) as e:
+        csvio.parse(CAMERA_HEADER + "\n" + ORIGINAL_ROW + ",0," + camera + "\n")
+    assert (e.value.row, e.value.column) == (1, column)
+
+
+def test_camera_columns_at_their_limits_are_read():
+    for fov in ("1", "178.5"):
+        sc = csvio.parse(CAMERA_HEADER + "\n" + ORIGINAL_ROW + ",0,1,2,-8,0,0.5,0," + fov + "\n")["shape_7.png"]
+        assert sc.camera == Camera(position=(1.0, 2.0, -8.0), target=(0.0, 0.5, 0.0), fov_y=float(fov))
+
+
+def test_unknown_columns_warn_and_known_optional_ones_do_not():
+    with pytest.warns(UserWarning, match=r"ignoring unknown column\(s\) extra"):
+        csvio.parse(HEADER + ",extra\n" + ORIGINAL_ROW + ",5\n")
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        csvio.parse(CAMERA_HEADER + ",visible\n" + ORIGINAL_ROW + ",0.5,1,2,-8,0,0,0,60,0\n")
+
+
+def test_numbers_are_written_in_the_original_form(tmp_path):
+    """Whole numbers without a decimal point (as the original files), others in the shortest
+    round-trip form."""
+    shape = Shape(index=13, dims=(1.5,) + (0.0,) * 11, hsv=(0.25, 1.0, 1.0), rotation=(0.0, 45.0, 0.0),
+                  position=(1.0, -2.0, 0.1), blend=0.0)
+    row = csvio.format_scenes({"a.png": Scene([shape])}).splitlines()[1]
+    assert row == "a.png,13,0,1.5,0,0,0,0,0,0,0,0,0,0,0,0.25,1,1,0,45,0,1,-2,0.1,0"
+
+
+def test_picking_an_image_by_name_position_or_digits(tmp_path):
+    rows = [ORIGINAL_ROW.replace("shape_7", n) for n in ("b", "a")]
+    path = tmp_path / "m.csv"
+    path.write_text(HEADER + "\n" + "\n".join(rows) + "\n")
+    assert csvio.read_scene(path, "1").name == "a.png"          # the CLI's --image 1
+    assert csvio.read_scene(path, 0).name == "b.png"
+    for bad in (2, -1, "2"):
+        with pytest.raises(SceneError, match=r"holds 2 image\(s\); index (2|-1) is out of range"):
+            csvio.read_scene(path, bad)
+    digits = tmp_path / "d.csv"                                  # an image named by digits
+    digits.write_text(HEADER + "\n" + ORIGINAL_ROW.replace("shape_7.png", "7") + "\n")
+    assert csvio.read_scene(digits, "7").name == "7"
+
+
+def test_a_missing_image_lists_the_first_five_names(tmp_path):
+    for count, tail in ((5, "e.png"), (6, "e.png ...")):
+        path = tmp_path / f"{count}.csv"
+        path.write_text(HEADER + "\n" + "\n".join(ORIGINAL_ROW.replace("shape_7", n) for n in "abcdef"[:count]) + "\n")
+        with pytest.raises(SceneError) as e:
+            csvio.read_scene(path, "z.png")
+        assert str(e.value).endswith("has no image 'z.png'; it has a.png, b.png, c.png, d.png, " + tail)
+
+
+def test_spaces_after_commas_and_quoted_fields_read_as_plain_ones():
+    """As spreadsheets export: ', ' between fields, every field quoted."""
+    spaced = ", ".join(f'"{c}"' for c in ORIGINAL_ROW.split(","))
+    assert csvio.parse(HEADER.replace(",", ", ") + "\n" + spaced + "\n") == csvio.parse(HEADER + "\n" + ORIGINAL_ROW + "\n")
+
+
+def test_the_usual_subtract_is_the_default_both_ways(tmp_path):
+    path = tmp_path / "s.csv"
+    path.write_text(HEADER + "\n" + ORIGINAL_ROW + "\n" + ORIGINAL_ROW.replace(",2,0,", ",13,2,") + "\n")
+    assert csvio.read_scenes(path)["shape_7.png"].shapes[1].op == Op.SUBTRACT
+    assert csvio.read_scene(path).shapes[1].op == Op.SUBTRACT
+    out = tmp_path / "out.csv"
+    csvio.write_scenes(out, csvio.read_scenes(path))
+    assert out.read_text().splitlines()[2].split(",")[2] == "2"
+    with pytest.raises(SceneError, match="reversed-subtract convention"):
+        csvio.format_scenes(csvio.read_scenes(path), legacy_subtract=True)
+
+
+def test_missing_file_folder_and_binary_file(tmp_path):
     with pytest.raises(SceneError, match="no such file"):
         csvio.read_scenes(tmp_path / "nope.csv")
+    with pytest.raises(SceneError, match="is a folder, not a CSV file"):
+        csvio.read_scenes(tmp_path)
     bad = tmp_path / "bad.csv"
     bad.write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe\x00")
     with pytest.raises(SceneError):

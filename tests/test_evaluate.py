@@ -101,3 +101,46 @@ def test_hard_operation_shortcut_gives_the_general_paths_values():
             assert torch.equal(fast[0], general[0].detach()), name
             assert torch.equal(fast[1], general[1].detach()), name
         assert int((general[1] > 0.5).sum()) not in (0, 4096)     # both sides taken
+
+
+def test_a_plain_zero_blend_skips_the_smooth_branch(monkeypatch):
+    """The shortcut is taken exactly when the blend is a plain 0 (a Python number, or a one-value
+    tensor <= 0 not being optimised), never for a blend > 0, a batch of blends or one that
+    requires grad: the smooth branch's helper is not called in the first case, is in the others."""
+    import torch
+    from sdfcore import ops_torch
+    calls = []
+    real = ops_torch._safe_k
+    monkeypatch.setattr(ops_torch, "_safe_k", lambda k: calls.append(1) or real(k))
+    acc, d = torch.linspace(-1, 1, 64), torch.linspace(1, -1, 64)
+    for name in ("opUnion", "opIntersect", "opSubtract", "opSubtractReversed"):
+        fn = getattr(ops_torch, name)
+        for k in (0.0, 0, torch.tensor(0.0), torch.tensor(-0.5)):
+            calls.clear()
+            fn(acc, d, k)
+            assert not calls, (name, k)
+        hard = fn(acc, d, 0.0)[0]
+        for k in (torch.tensor(0.5), torch.zeros(64), torch.tensor(0.0, requires_grad=True)):
+            calls.clear()
+            out = fn(acc, d, k)[0]
+            assert calls, (name, k)
+            if float(k.detach().max()) > 0:
+                assert not torch.equal(out, hard), (name, k)     # the blend blends
+
+
+def test_exact_ties_keep_the_accumulated_colour(renderer):
+    """Hard operations switch to the new shape only when it is strictly nearer (union), farther
+    (intersect) or its inside is (subtract), as shaders/ops.glsl's strict comparisons do: at an
+    exact tie the weight is 0. Two coincident spheres tie everywhere, in GLSL and in torch."""
+    import torch
+    from sdfcore import ops_torch
+    x = torch.linspace(-2, 2, 33)
+    cases = {"opUnion": (x, x), "opIntersect": (x, x), "opSubtract": (x, -x), "opSubtractReversed": (-x, x)}
+    for name, (acc, d) in cases.items():
+        for k in (0.0, torch.tensor(0.0, requires_grad=True)):
+            assert not getattr(ops_torch, name)(acc, d, k)[1].any(), name
+    pts = np.random.default_rng(4).uniform(-3, 3, (2000, 3))
+    for op in (Op.UNION, Op.INTERSECT):
+        scene = Scene([Shape.of(2, rgb=(0.9, 0.1, 0.1)), Shape.of(2, op=op, rgb=(0.1, 0.1, 0.9))])
+        for colours in (evaluate(scene, pts)[1], renderer.evaluate(scene, pts)[1]):
+            np.testing.assert_allclose(colours, np.tile([0.9, 0.1, 0.1], (len(pts), 1)), atol=1e-6)
