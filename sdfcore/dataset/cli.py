@@ -85,6 +85,10 @@ def register(sub) -> None:
                    help="original: Lambert only (default); soft: + sky light and highlight; "
                         "full: + soft shadows and ambient occlusion")
     p.add_argument("--vary-light", action="store_true", help="random light direction from above")
+    p.add_argument("--face-shapes", action="store_true",
+                   help="aim the camera at the shapes and shine the light from the camera "
+                        "(paper 2's fix for dark images; with --hue LO,HI the other one; "
+                        "factors preset: aimed at the grid's centre)")
     p.add_argument("--factor-levels", type=_int_list,
                    help="factors preset: levels of hue,size,position,rotation (default 10,8,6,15)")
     p.add_argument("--masks", action="store_true",
@@ -127,6 +131,8 @@ def options_from_args(args):
             o[key] = v
     if args.vary_light:
         o["vary_light"] = True
+    if args.face_shapes:
+        o["face_shapes"] = True
     if args.masks:
         o["masks"] = True
     return preset_options(args.preset, **o)

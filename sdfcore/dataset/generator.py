@@ -131,7 +131,10 @@ def _prepare(options: DatasetOptions, out: Path, ctx) -> DatasetOptions:
     if old is not None:
         if options.seed is None:
             options = options.replace(seed=old["options"].get("seed"))
-        mine, theirs = options.to_dict(), old["options"]
+        # an option added after that dataset was made is absent from its manifest: at its
+        # default it changes nothing, so the folder still resumes
+        mine = options.to_dict()
+        theirs = {**DatasetOptions().to_dict(), **old["options"]}
         diff = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
         if diff:
             raise DatasetError(f"{out} holds a dataset made with other options (differs in: "
@@ -296,7 +299,9 @@ def program_key(options: DatasetOptions):
 
 def include_camera(options: DatasetOptions) -> bool:
     from ..scene import Camera
-    return options.vary_camera or fixed_camera(options) != Camera(fov_y=60.0)
+    # face_shapes moves each image's camera target: the CSV must carry it to re-render
+    return (options.vary_camera or options.face_shapes
+            or fixed_camera(options) != Camera(fov_y=60.0))
 
 
 def csv_rows(options: DatasetOptions, scenes: dict) -> tuple[str, dict[int, str]]:

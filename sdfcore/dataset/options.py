@@ -45,6 +45,7 @@ class DatasetOptions:
     val_range: tuple[float, float] = (1.0, 1.0)
     lighting: str = "original"               # original (Lambert) | soft (+ sky, specular) | full (+ shadows, AO)
     vary_light: bool = False                 # random light direction from above
+    face_shapes: bool = False                # camera and light face the shapes (paper 2's dark-image fix)
     camera_distance: float = DEFAULT_CAMERA_DISTANCE
     fov: float = 60.0
     preset: str = "random"                   # random | bottles | factors
@@ -121,6 +122,9 @@ class DatasetOptions:
                 bad(name, f"must be (lo, hi) with 0 <= lo <= hi <= 1, got {getattr(self, name)}")
         if not 0.0 <= self.blend_probability <= 1.0:
             bad("blend_probability", f"must be in [0, 1], got {self.blend_probability}")
+        if self.face_shapes and self.vary_light:
+            bad("face_shapes", "sets the light's direction itself; it cannot be combined with "
+                "vary_light")
         if self.lighting not in LIGHTING:
             bad("lighting", f"must be one of {', '.join(LIGHTING)}, got {self.lighting!r}")
         if not (math.isfinite(self.camera_distance) and self.camera_distance > 0.5):
@@ -178,6 +182,8 @@ OPTION_HELP = {
     "hue_range": "hue range", "sat_range": "saturation range", "val_range": "value range",
     "lighting": "original (Lambert), soft (+ sky light, highlight), full (+ shadows, AO)",
     "vary_light": "random light direction from above",
+    "face_shapes": "camera aimed at the shapes' centroid, light shining from the camera "
+                   "(paper 2's fix for dark images; factors preset: aimed at the grid's centre)",
     "camera_distance": "camera distance from the origin",
     "fov": "vertical field of view, degrees",
     "preset": "random, bottles (paper 1) or factors (one primitive on a factor grid)",

@@ -47,6 +47,8 @@ def sample_scene(options: DatasetOptions, k: int) -> Scene:
     else:
         scene = _sample_random(options, k)
     scene.name = image_name(k)
+    if options.face_shapes:
+        face_shapes(scene, options)
     finish_scene(scene, options, light_rng(options.seed, k) if options.vary_light else None)
     return scene
 
@@ -155,6 +157,32 @@ def fixed_camera(o: DatasetOptions) -> Camera:
     return Camera(position=tuple(_r(v) for v in d * o.camera_distance), fov_y=o.fov)
 
 
+def face_shapes(scene: Scene, o: DatasetOptions) -> Scene:
+    """Aim the camera at the union shapes' mean centroid (paper 2's fix for dark images,
+    Unity's ``Camera.main.transform.LookAt(shape)``); the light follows in ``finish_scene``.
+
+    The factors preset keeps the camera on the grid's centre: following the shape would turn
+    the position factor into a change of perspective only.
+    """
+    centre = np.zeros(3)
+    if o.preset != "factors":
+        union = [s for s in scene.visible_shapes() if s.op == Op.UNION] or scene.shapes[:1]
+        centre = np.mean([centroid(s.index, s.position, s.rotation, s.dims) for s in union], axis=0)
+    cam = scene.camera
+    scene.camera = Camera(position=cam.position, target=tuple(_r(v) for v in centre), up=cam.up,
+                          fov_y=cam.fov_y)
+    return scene
+
+
+def facing_light(camera: Camera) -> tuple[float, float, float]:
+    """The light of ``face_shapes``: it travels from the camera to what the camera looks at.
+    The paper turns its directional light to the shape too but gives no light position; at the
+    camera, every face the camera sees is lit (Lambert: none darker than its angle to the view)."""
+    d = np.asarray(camera.target, float) - np.asarray(camera.position, float)
+    d /= np.linalg.norm(d)
+    return tuple(_r(v) for v in d)
+
+
 def render_settings(o: DatasetOptions) -> RenderSettings:
     st = RenderSettings()
     st.original_look = o.lighting == "original"
@@ -171,6 +199,8 @@ def finish_scene(scene: Scene, o: DatasetOptions, rng=None) -> Scene:
         d[1] = -abs(d[1]) - 0.5
         d /= np.linalg.norm(d)
         scene.light = Light(direction=tuple(_r(v) for v in d))
+    if o.face_shapes:
+        scene.light = Light(direction=facing_light(scene.camera))
     scene.settings.max_distance = march_limit(scene)
     scene.settings.hit_epsilon = hit_epsilon(o)
     return scene
