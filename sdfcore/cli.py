@@ -17,6 +17,7 @@ COMMAND_MODULES = (
     "sdfcore.mesh.cli",        # export
     "sdfcore.dataset.cli",     # dataset
     "sdfcore.learn.cli",       # train, predict, bench accuracy
+    "sdfcore.vae.cli",         # vae train|score|traverse, bench vae (after learn: shares bench)
 )
 
 
