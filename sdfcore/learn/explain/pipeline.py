@@ -34,7 +34,10 @@ MIN_SEARCH = 0.05            # seconds: below this a budget only ranks the start
 SCHEDULE_CAP = 5.0           # "until stopped": the type schedule runs as for this budget
 STARTS = 6                   # random rotations per type, for a type the proposer finds likely
 FEW_STARTS = 2               # ... for the others
+PRIOR_PIXELS = 3.0           # tile pixels per nat of a type's improbability (proposer's)
+PRIOR_FLOOR = 0.01
 POLISH_SIGNATURES = 2        # type/operation lists polished side by side
+PROTECT_PRIOR = 0.1          # a type the proposer gives this much is searched to the end
 OPS = (int(Op.UNION), int(Op.SUBTRACT), int(Op.INTERSECT))
 
 
@@ -118,6 +121,7 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
     by_size = sorted(regions, key=lambda r: -r.pixels)
     # --- each region alone (or the only one) ----------------------------------------------
     fitted: dict[int, list[Candidate]] = {}
+    protected: dict[int, set] = {}
     total_px = sum(r.pixels for r in regions)
     single = len(regions) == 1
     focus_budget = search_sched * (1.0 if single else FOCUS_SHARE)
@@ -139,8 +143,10 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
             ev(pop, focus)
             fitted[r.label] = sorted(pop, key=lambda c: c.err)
         else:
+            protect = {((t, 0),) for t, p in prior.items() if p >= PROTECT_PRIOR}
             fitted[r.label] = evolve(pop, ev, share, rng, extent, z_range, focus=focus,
-                                     on_best=publish if single else None)
+                                     on_best=publish if single else None, protect=protect)
+            protected[r.label] = protect
     rep.stages["regions"] = time.perf_counter() - t0
     if single:
         pool = fitted[regions[0].label]
@@ -162,11 +168,13 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
         ev_fine = evaluator(target, fine)
         ev_fine.renders, ev_fine.seconds = ev.renders, ev.seconds
         ev = ev_fine
-        pop = [Candidate([h.copy() for h in c.shapes], c.step) for c in polish_pool(pool)]
+        keep = protected.get(regions[0].label, set()) if single else set()
+        pop = [Candidate([h.copy() for h in c.shapes], c.step) for c in polish_pool(pool, keep)]
         left = sched - clock.now() if finite else 1e12
         pop = evolve(pop, ev, max(left, 0.0), rng, target.window.h, z_range,
-                     ops=None if single else OPS, on_best=publish)
-        best = min(pop, key=description_length)
+                     ops=None if single else OPS, on_best=publish,
+                     protect={c.signature for c in pop})     # every polished one to the end
+        best = min(pop, key=lambda c: description_length(c, priors))
         rep.stages["polish"] = time.perf_counter() - t0
     else:
         best = pool[0]
@@ -230,15 +238,16 @@ def _assemble(by_size, fitted, ev, rep) -> Candidate:
     return cand
 
 
-def polish_pool(pool: list[Candidate]) -> list[Candidate]:
+def polish_pool(pool: list[Candidate], protect=()) -> list[Candidate]:
     """The best two of the best POLISH_SIGNATURES signatures, and of the simplest signature
     among the next few if it is simpler than those: a sphere is also a capsule, round cone
     or ellipsoid, a cylinder a frustum, and the simpler one may trail by a pixel or two
     while the search is coarse."""
     from .search import ranked_groups
-    groups = ranked_groups(pool, POLISH_SIGNATURES + 3, 2)
+    groups = ranked_groups(pool, len(pool), 2)
     chosen = groups[:POLISH_SIGNATURES]
-    rest = groups[POLISH_SIGNATURES:]
+    chosen += [g for g in groups[POLISH_SIGNATURES:] if g[0].signature in protect]
+    rest = [g for g in groups[POLISH_SIGNATURES:POLISH_SIGNATURES + 3] if g not in chosen]
     if rest:
         params = lambda g: sum(h.n_params for h in g[0].shapes)      # noqa: E731
         simplest = min(rest, key=params)
@@ -247,9 +256,17 @@ def polish_pool(pool: list[Candidate]) -> list[Candidate]:
     return [c for g in chosen for c in g]
 
 
-def description_length(c: Candidate) -> float:
-    """Image error in tile pixels plus what the scene's parameters cost."""
-    return c.err + MDL_PIXELS_PER_PARAM * sum(h.n_params for h in c.shapes)
+def description_length(c: Candidate, priors=None) -> float:
+    """Image error in tile pixels, plus what the scene's parameters cost, plus (with a
+    proposer's type probabilities per region) PRIOR_PIXELS per nat of each type's surprise:
+    families that contain each other (a sphere is a round cone of equal radii, a cylinder a
+    frustum) fit alike, and then the pixels cannot choose but the proposer can."""
+    dl = c.err + MDL_PIXELS_PER_PARAM * sum(h.n_params for h in c.shapes)
+    for h in c.shapes:
+        p = (priors or {}).get(h.region)
+        if p:
+            dl -= PRIOR_PIXELS * math.log(max(p.get(h.index, 0.0), PRIOR_FLOOR))
+    return dl
 
 
 def prune(best: Candidate, ev, rep: Report) -> Candidate:

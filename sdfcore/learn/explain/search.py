@@ -28,6 +28,7 @@ from .score import errors
 
 BATCH = 96               # renders per GL batch (~60 ms at 48x48 here)
 STARTS_PER_TYPE = 6      # random rotations per type at the start
+JUMP = 0.1               # of rotation steps: a quarter or half turn instead
 # (parents, children each) per signature by its rank this round: the leaders get most of a
 # round's renders, the rest enough to overtake if their basin is better (all signatures at
 # 3 x 4 spent 200 renders a round on 17 types, most of them hopeless)
@@ -119,7 +120,16 @@ def mutate_shape(h: ShapeHyp, step: float, rng, extent: float, z_range) -> Shape
         if rng.random() < 0.3:
             out.z = float(np.clip(out.z + rng.normal(0, 0.4 * step), *z_range))
     if group in (0, 2):
-        out.q = quat_multiply(out.q, small_rotation(rng, 0.35 * step))
+        if rng.random() < JUMP:
+            # a quarter or half turn about a local axis: the next rotation basin (a frustum
+            # seen end-on or side-on, a prism on another face), which small steps never reach
+            axis = np.zeros(3)
+            axis[rng.integers(0, 3)] = 1.0
+            a = math.pi / 2 * rng.integers(1, 4)
+            jump = np.concatenate([[math.cos(a / 2)], math.sin(a / 2) * axis])
+            out.q = quat_multiply(out.q, jump)
+        else:
+            out.q = quat_multiply(out.q, small_rotation(rng, 0.35 * step))
         out.q /= np.linalg.norm(out.q)
     if group in (0, 3):
         for k, s in enumerate(free_slots(h.index)):
@@ -163,9 +173,11 @@ def select(pool: list[Candidate], per_signature: int, signatures: int) -> list[C
 
 
 def evolve(pop: list[Candidate], ev: Evaluator, seconds: float, rng, extent, z_range,
-           focus=None, ops=None, rounds: int | None = None, on_best=None) -> list[Candidate]:
+           focus=None, ops=None, rounds: int | None = None, on_best=None,
+           protect=()) -> list[Candidate]:
     """Rounds of select-and-mutate until `seconds` (or `rounds`) pass; the last pool, best
-    first. Signatures kept shrink from all to 2 as the time runs out."""
+    first. Signatures kept shrink from all to 2 as the time runs out; those in `protect`
+    (a proposer's likely ones) are kept to the end."""
     clock = ev.clock
     t0 = clock.now()
     ev([c for c in pop if not math.isfinite(c.err)], focus)
@@ -180,16 +192,23 @@ def evolve(pop: list[Candidate], ev: Evaluator, seconds: float, rng, extent, z_r
         frac = used / seconds if seconds > 0 else 1.0
         keep_sig = max(2, int(round(n_sig * (1 - frac) ** 2)))
         parents, fathers = [], []
-        for rank, group in enumerate(ranked_groups(pop, keep_sig)):
+        groups = ranked_groups(pop, len(pop))
+        kept = groups[:keep_sig] + [g for g in groups[keep_sig:] if g[0].signature in protect]
+        for rank, group in enumerate(kept):
             n_par, n_kid = RANK_PLAN[min(rank, len(RANK_PLAN) - 1)]
             for p in group[:n_par]:
                 parents.append(p)
                 fathers += [p] * n_kid
         kids = [child(p, rng, extent, z_range, ops) for p in fathers]
         ev(kids, focus)
+        better = {}
         for kid, p in zip(kids, fathers):
-            if kid.err < p.err:          # success: a parent that works keeps a bolder step
-                p.step = min(3.0, p.step * 1.1)
+            better[id(p)] = better.get(id(p), False) or kid.err < p.err
+        for p in parents:
+            # the one-fifth rule's spirit: a parent none of whose children improved on it is
+            # near its basin's floor at this scale (shrink), one that was beaten steps bolder
+            if id(p) in better:
+                p.step = min(3.0, p.step * 1.2) if better[id(p)] else max(0.02, p.step * 0.85)
         pop = parents + kids
         top = min(pop, key=lambda c: c.err)
         if top.err < best.err:
