@@ -185,7 +185,10 @@ def shipped_figures(weights, folder, cache_dir=None, progress=None) -> dict:
     progress = progress or no_progress
     vae, meta = load_vae(weights)
     tc = meta.get("train_config") or {}
-    data = load_data(tc.get("data", "factors"), cache_dir, levels=tc.get("data_levels"),
+    spec = str(tc.get("data", "factors"))
+    own = spec.startswith("factors")        # the scores need a factor grid: its own, else ours
+    data = load_data(spec if own else "factors", cache_dir,
+                     levels=tc.get("data_levels") if own else None,
                      progress=lambda f, m: progress(0.4 * f, m))
     scores = score_model(vae, data, progress=lambda f, m: progress(0.4 + 0.4 * f, m))
     labels = scores["labels"]

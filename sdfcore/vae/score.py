@@ -73,10 +73,12 @@ def score_run(run=None, data="factors", seed: int = 0, cache_dir=None, progress=
     run_dir = Path(run) if run and Path(run).is_dir() else None
     if cache_dir is None and run_dir is not None:
         cache_dir = run_dir / "data"
-    if data == "factors" and tc.get("data", "factors").startswith("factors"):
-        data = tc.get("data", "factors")    # score on the grid the run was trained on
-    ds = load_data(data, cache_dir, levels=tc.get("data_levels") if data.startswith("factors")
-                   else None, types=tuple(tc.get("data_types") or VAE_TYPES),
+    trained_on = str(tc.get("data", "factors"))
+    own = data == "factors" and not trained_on.startswith("random")
+    if own:
+        data = trained_on                   # the grid the run was trained on (its levels, types)
+    ds = load_data(data, cache_dir, levels=tc.get("data_levels") if own else None,
+                   types=tuple(tc.get("data_types") or VAE_TYPES) if own else VAE_TYPES,
                    progress=lambda f, m: progress(0.3 * f, m), cancel=cancel)
     curves = None
     if run_dir is not None and (run_dir / "curves.json").exists():
