@@ -41,6 +41,17 @@ def _with(scene, shape):
     return Scene(shapes=[shape], camera=scene.camera, light=scene.light, settings=scene.settings)
 
 
+@pytest.fixture
+def one_thread():
+    """One torch thread: a step budget's result does not depend on the load, but its wall time
+    does, and two threads on a shared two-core machine wait on each other (47 s against 6 s
+    measured for the same 90 steps under load 4)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 CASES = [("sphere", (0.3, 0.2, 0.0), (0.0, 0.0, 0.0), {"a": 1.5}),
          ("box", (0.0, 0.3, 0.2), (20.0, 30.0, 10.0), {"a": 1.2, "b": 0.8, "c": 1.0}),
          ("torus", (0.2, 0.0, 0.0), (60.0, 10.0, 0.0), None)]
@@ -68,7 +79,7 @@ def test_silhouette_loss_prefers_the_true_size(gl_ctx, name, position, rotation,
     assert loss[1.0] < loss[0.94] and loss[1.0] < loss[1.06]
 
 
-def test_fit_from_the_ground_truth_stays_on_it(gl_ctx):
+def test_fit_from_the_ground_truth_stays_on_it(gl_ctx, one_thread):
     """Thirty Adam steps from the ground truth (no best-so-far: the last parameters) keep the
     silhouette: the loss's optimum is the image's."""
     from sdfcore.learn import refine
@@ -86,9 +97,10 @@ def test_fit_from_the_ground_truth_stays_on_it(gl_ctx):
     assert _iou(target, _scene_of(st, gt)) > 0.9
 
 
-def test_right_type_started_off_target_reaches_the_image(gl_ctx):
+def test_right_type_started_off_target_reaches_the_image(gl_ctx, one_thread):
     """A box 25% too large, shifted by about a third of its size and turned 15 degrees fits the
-    image's silhouette to IoU > 0.9 within 2 s on one thread, and never scores worse."""
+    image's silhouette to IoU > 0.9 within 40 optimiser steps (a step budget: the same fit on
+    any machine and load; measured 0.958, 20 steps reach 0.93), and never scores worse."""
     from sdfcore.learn.refine import refine_scene, _tensors
     gt = _scene("box", *CASES[1][1:])
     s = gt.shapes[0]
@@ -98,14 +110,34 @@ def test_right_type_started_off_target_reaches_the_image(gl_ctx):
     crop, cmask, win = _image(gt)
     target = _target(gt)
     assert _iou(target, start) < 0.7
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        out, rep = refine_scene(start, crop, cmask, win, (128, 128), 2.0)
-    finally:
-        torch.set_num_threads(threads)
+    out, rep = refine_scene(start, crop, cmask, win, (128, 128), 0.0, steps=40)
+    assert rep["steps"] == 40
     assert _iou(target, out) > 0.9
     assert target.score(_tensors(out)) <= rep["start_score"] + 1e-6
+
+
+def test_a_step_budget_runs_exactly_that_many_steps_whatever_the_time(gl_ctx, one_thread):
+    """`optimise(..., steps=n)` takes n Adam steps with no time at all (seconds=0) or with
+    plenty (seconds=1e6), scoring the start and each step's result; without `steps` the
+    seconds count (none: the start only)."""
+    from sdfcore.learn.refine import _tensors, optimise
+    gt = _scene("sphere", *CASES[0][1:])
+    s = gt.shapes[0]
+    start = _with(gt, s.copy(position=tuple(np.add(s.position, (0.3, 0.0, 0.0)))))
+    target = _target(gt)
+    calls = []
+    loss = target.loss
+    target.loss = lambda st: calls.append(1) or loss(st)
+    for seconds in (0.0, 1e6):
+        calls.clear()
+        target.steps_taken = 0
+        _, score = optimise(start, target, seconds, steps=5)
+        assert target.steps_taken == 5 and len(calls) == 6, seconds
+    assert score < target.score(_tensors(start)) - 0.05       # and the steps fitted
+    calls.clear()
+    target.steps_taken = 0
+    optimise(start, target, 0.0)
+    assert target.steps_taken == 0 and len(calls) == 1
 
 
 def test_cancel_stops_the_fit(gl_ctx):

@@ -64,6 +64,7 @@ class Target:
         self.span = window_angle(camera, frame_hw, window)
         self.light = light_dir
         self.res = res
+        self.steps_taken = 0        # optimiser steps taken on this target (``optimise``)
 
     def _render(self, st: SceneTensors):
         return render_soft(st, self.origins, self.dirs, self.light, self.span, steps=STEPS,
@@ -156,9 +157,12 @@ def _pin_depth(st: SceneTensors, camera_pos, depth: float, lengths: torch.Tensor
 
 
 def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: float = 0.03,
-             pin_depth: bool | None = None):
+             pin_depth: bool | None = None, steps: int | None = None):
     """Adam on position, rotation, dims, colour for `seconds`; (best scene, its score).
-    With `pin_depth` (default PIN_DEPTH) the scene's centroid depth stays the start's."""
+    With `pin_depth` (default PIN_DEPTH) the scene's centroid depth stays the start's.
+    `steps`: run exactly that many optimiser steps instead, whatever the time (`seconds` is
+    then ignored; the best of the start and the parameters after each step is returned): the
+    same fit on any machine and load, for tests and side-by-side comparisons."""
     from ..jobs import check
     if not scene.shapes:
         return scene, target.score(_tensors(scene))
@@ -173,6 +177,7 @@ def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: floa
     end = time.perf_counter() + seconds
     step_cost = 0.0
     start_pos = st.position.detach().clone()
+    taken = 0
     while True:
         check(cancel)
         t = time.perf_counter()
@@ -181,7 +186,12 @@ def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: floa
         if score < best_score:
             best, best_score = _scene_of(st, scene), score
         # stop when the next step would overrun the budget (steps cost ~ a forward + backward)
-        if time.perf_counter() + 2 * step_cost >= end or not torch.isfinite(loss):
+        if steps is not None:
+            if taken >= steps:
+                break
+        elif time.perf_counter() + 2 * step_cost >= end:
+            break
+        if not torch.isfinite(loss):
             break
         loss = loss + POSITION_PRIOR * ((st.position - start_pos) ** 2).sum(-1).mean()
         loss.backward()
@@ -189,6 +199,7 @@ def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: floa
             if p.grad is not None:
                 p.grad.nan_to_num_(0.0)
         opt.step()
+        taken += 1
         if pin:
             _pin_depth(st, cam, depth, lengths)
         _clamp_dims(st)
@@ -196,6 +207,7 @@ def optimise(scene: Scene, target: Target, seconds: float, cancel=None, lr: floa
         step_cost = dt if step_cost == 0 else 0.7 * step_cost + 0.3 * dt
     if step_cost > 0:          # the latest running estimate: one spike of load must not stick
         target.step_cost = step_cost
+    target.steps_taken += taken
     return best, best_score
 
 
@@ -221,10 +233,14 @@ MIN_FIT_STEPS = 4       # a candidate fitted for fewer steps than this is not wo
 
 
 def refine_scene(scene: Scene, crop, cmask, window, frame_hw, seconds: float, shape_info=None,
-                 types=None, progress=None, cancel=None, min_shapes: int = 1) -> tuple[Scene, dict]:
+                 types=None, progress=None, cancel=None, min_shapes: int = 1,
+                 steps: int | None = None) -> tuple[Scene, dict]:
     """Fit, try alternatives, prune, fit again within `seconds`; never returns a worse score
     than the start. Pruning keeps at least `min_shapes` (the image's hue count: a lower bound
-    on the shapes it shows).
+    on the shapes it shows). `steps`: the budget is that many optimiser steps in all instead
+    of seconds (`seconds` is then ignored), shared between the phases as the seconds are:
+    the same result on any machine and load, for tests and side-by-side comparisons; the
+    report's "steps" counts the steps taken either way.
 
     Alternatives (``choices.discrete_choices``: the CNN's top-k types or operations of every
     shape it was unsure of, least sure first): the current shape and each alternative are fitted
@@ -239,9 +255,17 @@ def refine_scene(scene: Scene, crop, cmask, window, frame_hw, seconds: float, sh
     t0 = time.perf_counter()
     target = Target(crop, cmask, window, frame_hw, scene.camera, scene.light.direction)
     start_score = target.score(_tensors(scene))
-    left = lambda: seconds - (time.perf_counter() - t0)     # noqa: E731
-    cost = lambda: getattr(target, "step_cost", 0.0) or 0.05     # noqa: E731
-    fit = lambda sc, sec: optimise(sc, target, sec, cancel)     # noqa: E731
+    # the budget in its unit: seconds, or optimiser steps with `steps` (a step then costs 1)
+    if steps is not None:
+        seconds = float(steps)
+        used = lambda: target.steps_taken     # noqa: E731
+        cost = lambda: 1.0     # noqa: E731
+    else:
+        used = lambda: time.perf_counter() - t0     # noqa: E731
+        cost = lambda: getattr(target, "step_cost", 0.0) or 0.05     # noqa: E731
+    left = lambda: seconds - used()     # noqa: E731
+    fit = lambda sc, amount: optimise(sc, target, amount, cancel,     # noqa: E731
+                                      steps=None if steps is None else int(amount))
     progress(0.0, "fitting")
     best, best_score = _pick(scene, start_score, *fit(scene, FIT_SHARE * seconds))
     choices = discrete_choices(scene, shape_info, types or ())
@@ -250,10 +274,10 @@ def refine_scene(scene: Scene, crop, cmask, window, frame_hw, seconds: float, sh
     for k, ch in enumerate(choices):
         # an even share of what is left for the choices, per candidate (incumbent included)
         n_cand = sum(len(c.options) + 1 for c in choices[k:])
-        per = (choice_end - (time.perf_counter() - t0)) / n_cand
+        per = (choice_end - used()) / n_cand
         if per < MIN_FIT_STEPS * cost():
             # too little time for all: fit only as many candidates of this choice as fit
-            room = int((choice_end - (time.perf_counter() - t0)) // (MIN_FIT_STEPS * cost()))
+            room = int((choice_end - used()) // (MIN_FIT_STEPS * cost()))
             if room < 2:
                 break
             ch.options, ch.option_probs = ch.options[:room - 1], ch.option_probs[:room - 1]
@@ -288,14 +312,16 @@ def refine_scene(scene: Scene, crop, cmask, window, frame_hw, seconds: float, sh
             best, best_score = cand, s
             pruned += 1
         j -= 1
-    if left() > 2 * cost():              # spend what is left on the (pruned) scene
+    # spend what is left on the (pruned) scene (with `steps`: all of it, the count is exact)
+    if left() > (0 if steps is not None else 2 * cost()):
         best, best_score = _pick(best, best_score, *fit(best, left()))
     progress(1.0, "refined")
     if best_score > start_score:        # pruned within epsilon but not recovered: keep the start
         best, best_score = scene, start_score
     return best, {"start_score": start_score, "score": best_score, "alternatives": len(tried),
                   "choices": tried, "changed": changed, "pruned": pruned,
-                  "improved": best_score < start_score, "seconds": time.perf_counter() - t0}
+                  "improved": best_score < start_score, "seconds": time.perf_counter() - t0,
+                  "steps": target.steps_taken}
 
 
 def prune_threshold(exist: float) -> float:
