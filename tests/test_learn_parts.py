@@ -75,6 +75,17 @@ def test_centroid_targets_lie_in_the_generator_cube_and_round_trip():
     assert far > 100          # origins of cones and pyramids are often far from the middle
 
 
+@pytest.fixture
+def one_thread():
+    """One torch thread: a step budget's result does not depend on the load, but its wall time
+    does, and two threads on a shared two-core machine wait on each other (47 s against 6 s
+    measured for the same 90 steps under load 4)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 @pytest.fixture(scope="module")
 def small_set(gl_ctx):
     from sdfcore.dataset import DatasetOptions
@@ -156,7 +167,10 @@ def test_train_writes_weights_and_resumes(tmp_path, gl_ctx):
     assert tuple(model.cfg.types) == prims.DATASET_SHAPES and "train_config" in meta
 
 
-def test_refinement_never_makes_the_fit_worse(small_set):
+def test_refinement_improves_a_perturbed_start_and_never_makes_the_fit_worse(small_set, one_thread):
+    """Shapes moved by N(0, 0.4) per axis and 20% too large: 30 optimiser steps (a step
+    budget, the same fit on any machine and load) cut the score to under 0.6 of the start's
+    (measured 0.11, 0.46, 0.17 of it), so a refine that does nothing fails."""
     from sdfcore.learn.refine import Target, _tensors, refine_scene
     from sdfcore.scene import Scene
     rng = np.random.default_rng(3)
@@ -171,10 +185,12 @@ def test_refinement_never_makes_the_fit_worse(small_set):
         size = small_set["full"].shape[1:3]
         target = Target(crop, cmask, win, size, gt.camera, gt.light.direction)
         before = target.score(_tensors(start))
-        out, rep = refine_scene(start, crop, cmask, win, size, 1.5)
+        out, rep = refine_scene(start, crop, cmask, win, size, 0.0, steps=30)
         after = target.score(_tensors(out))
-        assert after <= before + 1e-6
-        assert rep["start_score"] == pytest.approx(before)
+        assert rep["steps"] == 30 and rep["start_score"] == pytest.approx(before)
+        assert rep["score"] == pytest.approx(after)
+        assert after <= before + 1e-6                   # never worse ...
+        assert after < 0.6 * before, (i, before, after)  # ... and much better
     assert target.score(_tensors(gt)) < 0.2      # the ground truth itself fits well
 
 
@@ -209,7 +225,7 @@ def test_unsure_choices_offer_the_cnns_next_types_and_keep_the_centroid():
     assert as_sphere.op == Op.SUBTRACT and as_sphere.rgb == pytest.approx(shapes[1].rgb)
 
 
-def test_refinement_takes_the_unsure_alternative_that_explains_the_image(gl_ctx):
+def test_refinement_takes_the_unsure_alternative_that_explains_the_image(gl_ctx, one_thread):
     from sdfcore.learn.choices import retype
     from sdfcore.learn.data import frame_batch, render_scenes
     from sdfcore.learn.decode import dataset_look
@@ -228,13 +244,10 @@ def test_refinement_takes_the_unsure_alternative_that_explains_the_image(gl_ctx)
     info = [{"type_probs": _probs(types, {box: 0.5, sphere: 0.4}), "op_probs": [1.0, 0, 0],
              "dims_n": dims_n.tolist()}]
     crop, cmask = crops[0].astype(np.float32) / 255, cmasks[0].astype(np.float32) / 255
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)       # 3 s on one thread: time for the choice on a loaded machine
-    try:
-        out, rep = refine_scene(start, crop, cmask, wins[0], (128, 128), 3.0, shape_info=info,
-                                types=types)
-    finally:
-        torch.set_num_threads(threads)
+    # 40 optimiser steps (8 per candidate in the choice): a step budget, the same on any load
+    out, rep = refine_scene(start, crop, cmask, wins[0], (128, 128), 0.0, shape_info=info,
+                            types=types, steps=40)
+    assert rep["steps"] == 40
     assert rep["choices"] and rep["changed"] == [{"shape": 0, "kind": "type", "to": "Sphere"}]
     assert out.shapes[0].index == sphere
     target = Target(crop, cmask, wins[0], (128, 128), gt.camera, gt.light.direction)
