@@ -22,14 +22,17 @@ FINAL_CHECK_S = 0.02           # the silhouette check at the end, at most 256 pi
 
 def predict_image(image_path_or_array, *, refine_seconds: float = 0.5, method: str = "explain",
                   max_shapes=None, progress=None, cancel=None, stop=None, on_update=None,
-                  weights=None, cnn_seeds: bool = True, seed: int = 0, **cnn_options):
+                  weights=None, cnn_seeds: bool = True, seed: int = 0, renders=None,
+                  **cnn_options):
     """(Scene, info). `refine_seconds`: the search budget after the proposals (0: proposals
     only; math.inf: until `stop` is set). `stop` (anything with is_set()): finish now with
     the best scene so far; `cancel`: abandon (raises ``jobs.Cancelled``). `on_update(scene)`
     is called from this thread with each better scene. info: confidence 0..1, low_confidence,
     message, advice (what the user can do in the editor), mask (the object mask used),
     silhouette (the prediction's mask, same frame), timings (seconds per stage, 'total'),
-    segmentation, regions, method."""
+    segmentation, regions, method. `renders` (explain only): count the budget in hypothesis
+    renders instead of seconds (refine_seconds / renders each): the same result on any
+    machine and load, for tests and side-by-side comparisons."""
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; one of {', '.join(METHODS)}")
     if method == "cnn":
@@ -42,7 +45,8 @@ def predict_image(image_path_or_array, *, refine_seconds: float = 0.5, method: s
         return scene, info
     return predict_explain(image_path_or_array, refine_seconds=refine_seconds,
                            max_shapes=max_shapes, progress=progress, cancel=cancel, stop=stop,
-                           on_update=on_update, weights=weights, cnn_seeds=cnn_seeds, seed=seed)
+                           on_update=on_update, weights=weights, cnn_seeds=cnn_seeds, seed=seed,
+                           renders=renders)
 
 
 def _read(image_path_or_array):
@@ -87,7 +91,7 @@ def cnn_seed_shapes(rgb, mask, method, dec, weights=None, top: int = 3) -> tuple
 
 def predict_explain(image_path_or_array, *, refine_seconds=2.0, max_shapes=None, progress=None,
                     cancel=None, stop=None, on_update=None, weights=None, cnn_seeds=True,
-                    seed=0, camera=None, light=None):
+                    seed=0, camera=None, light=None, renders=None):
     from ..dataset.sampling import ORIGINAL_LIGHT
     from ..jobs import check, no_progress
     from .explain.decompose import decompose_image
@@ -129,9 +133,9 @@ def predict_explain(image_path_or_array, *, refine_seconds=2.0, max_shapes=None,
     # the budget counts from the image's arrival: the search gets what reading, separating and
     # proposing left of it, less the final check's time
     budget = refine_seconds
-    if math.isfinite(budget) and budget > 0:
+    if math.isfinite(budget) and budget > 0 and not renders:
         budget = max(0.0, budget - (time.perf_counter() - t0) - FINAL_CHECK_S)
-    scene, rep = explain(dec, camera, light, budget, seeds=seeds, priors=priors,
+    scene, rep = explain(dec, camera, light, budget, seeds=seeds, priors=priors, renders=renders,
                          rng=np.random.default_rng(seed), cancel=cancel, stop=stop,
                          on_update=on_update,
                          progress=lambda f, m: progress(0.15 + 0.75 * f, m))

@@ -113,8 +113,12 @@ def decompose_image(rgb: np.ndarray, mask: np.ndarray, method: str = "") -> Deco
     if flat:
         clusters = hue_clusters(rgb, mask)
         labels = label_by_hue(rgb, mask, [c.hue for c in clusters])
+        mx, mn = rgb.max(-1), rgb.min(-1)
+        sat = (mx - mn) / np.maximum(mx, 1e-6)
         for k, c in enumerate(clusters, 1):
-            regions.append(Region(k, (c.hue / 360.0, 1.0, 1.0), int((labels == k).sum())))
+            mine = (labels == k) & (mx > MIN_VALUE)
+            regions.append(Region(k, (c.hue / 360.0, *_sat_val(sat[mine], mx[mine])),
+                                  int((labels == k).sum())))
     else:
         labels, regions = _photo_regions(rgb, mask)
     regions = [r for r in regions if r.pixels > 0]
@@ -128,6 +132,22 @@ def decompose_image(rgb: np.ndarray, mask: np.ndarray, method: str = "") -> Deco
         r.label = i
         r.components = _components(labels, i)
     return Decomposition(rgb, mask, labels, value.astype(np.float32), regions, method, flat)
+
+
+def _sat_val(sat: np.ndarray, value: np.ndarray) -> tuple[float, float]:
+    """A flat colour's saturation and value from its lit pixels: Lambert light scales a colour
+    without changing its saturation, so the median saturation is the colour's; its brightest
+    pixels face the light most, so their value is about the colour's."""
+    if not len(sat):
+        return 1.0, 1.0
+    s = float(np.clip(np.median(sat), 0.0, 1.0))
+    if s > 0.97:
+        # the generator's colours (s = v = 1): a shape's brightest face need not face the
+        # light squarely (an octahedron's), so its value would read low and the true scene
+        # would no longer reproduce the image
+        return 1.0, 1.0
+    v = float(np.clip(np.percentile(value, 98), 0.05, 1.0))
+    return s, (1.0 if v > 0.97 else v)
 
 
 def _photo_regions(rgb, mask):

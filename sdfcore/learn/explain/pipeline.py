@@ -26,10 +26,10 @@ from .search import Candidate, Clock, Evaluator, evolve, starts
 from .score import make_target
 
 RES = 32                     # scoring tile side while searching, pixels
-POLISH_RES = 64              # ... while polishing the best candidates
+POLISH_RES = 48              # ... while polishing the best candidates
 POLISH_SHARE = 0.3           # of the budget, for the polish
 MDL_PIXELS_PER_PARAM = 0.5   # tile pixels a parameter must explain to be worth keeping
-FOCUS_SHARE = 0.45           # of the budget, for fitting each region alone (several regions)
+FOCUS_SHARE = 0.7            # of the budget, for fitting each region alone (several regions)
 MIN_SEARCH = 0.05            # seconds: below this a budget only ranks the starts
 SCHEDULE_CAP = 5.0           # "until stopped": the type schedule runs as for this budget
 STARTS = 6                   # random rotations per type, for a type the proposer finds likely
@@ -37,6 +37,12 @@ FEW_STARTS = 2               # ... for the others
 PRIOR_PIXELS = 3.0           # tile pixels per nat of a type's improbability (proposer's)
 PRIOR_FLOOR = 0.01
 POLISH_SIGNATURES = 2        # type/operation lists polished side by side
+JOINT_SHARE = 0.6            # of the search time left after the regions, before splits
+MAX_SPLITS = 2               # extra shapes for regions one shape leaves unexplained
+SPLIT_MIN = 0.04             # of the object: a smaller unexplained piece is left as error
+SPLIT_MIN_PIXELS = 12        # tile pixels
+SPLIT_SHARE = 0.5            # of the time left, per split: half fits the piece, half joins
+SPLIT_LABEL = 254            # the piece's temporary region label
 PROTECT_PRIOR = 0.1          # a type the proposer gives this much is searched to the end
 OPS = (int(Op.UNION), int(Op.SUBTRACT), int(Op.INTERSECT))
 
@@ -50,6 +56,7 @@ class Report:
     err: float = math.inf
     object_pixels: int = 0
     pruned: int = 0
+    splits: int = 0
 
 
 def search_settings(original_look: bool, pixel: float, z0: float) -> RenderSettings:
@@ -95,8 +102,9 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
     target = make_target(dec, camera.fov_y, RES)
     pixel = 2 * math.tan(math.radians(camera.fov_y) / 2) / dec.mask.shape[0]
     hsv = {r.label: r.hsv for r in regions}
+    rep.look = choose_look(dec)
     base = Scene(camera=camera, light=light,
-                 settings=search_settings(True, pixel, z0))
+                 settings=search_settings(rep.look == "original", pixel, z0))
     finite = math.isfinite(seconds)
     clock = Clock(seconds if finite else 1e12, renders if finite else None, stop)
     hsv_of = lambda k: hsv.get(k, (0, 0, 1))       # noqa: E731
@@ -135,8 +143,6 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
                 h = h.copy(dims=sized_dims(h.index, radius))
             pop.append(Candidate([h]))
         share = focus_budget * (max(r.pixels / total_px, 0.5 / len(regions)))
-        if single and searching:
-            rep.look = _choose_look(pop, ev, base, target, dec)
         focus = None if single else r.label
         progress(0.05, f"fitting region {r.label} of {len(regions)}")
         if not searching:
@@ -157,8 +163,15 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
         left = search_sched - clock.now()
         if searching and left > 0:
             pool += [Candidate([h.copy() for h in pool[0].shapes], 0.5) for _ in range(3)]
-            pool = evolve(pool, ev, left, rng, extent, z_range, ops=OPS, on_best=publish)
+            pool = evolve(pool, ev, left * JOINT_SHARE, rng, extent, z_range, ops=OPS,
+                          on_best=publish)
         rep.stages["joint"] = time.perf_counter() - t0
+    if searching:
+        # a region two shapes of one colour explain (a bottle's body and shoulder): fit a
+        # shape to what is left unexplained, keep it if it pays for its parameters
+        pool = split_residuals(pool, ev, target, types, rng, z0, z_range, search_sched, rep,
+                               priors, publish)
+        rep.stages["split"] = time.perf_counter() - t0
     if searching:
         # polish the two best signatures' best two at the finer resolution; the simpler wins
         # a near tie (a sphere and a capsule of no length draw the same pixels)
@@ -186,6 +199,54 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
     return _final_scene(best.shapes, camera, light, hsv), rep
 
 
+def split_residuals(pool, ev, target, types, rng, z0, z_range, until, rep, priors, publish):
+    """Up to MAX_SPLITS times: the largest connected piece of a region that the best scene
+    leaves unexplained (>= SPLIT_MIN of the object) gets a shape of its own, fitted to that
+    piece alone (the rest of the image may hide it), joined by union and evolved with the
+    rest; kept when the description length drops."""
+    from scipy import ndimage
+    from .score import Target
+    from .decompose import DARK
+    best = min(pool, key=lambda c: description_length(c, priors))
+    for _ in range(MAX_SPLITS):
+        left = until - ev.clock.now()
+        if left <= 0 or len(best.shapes) >= ev.key.slots:
+            break
+        shown = ev.label_map(best)
+        t = target.labels
+        piece, label, size = None, 0, 0
+        for r in {int(v) for v in np.unique(t)} - {0, DARK}:
+            lab, n = ndimage.label((t == r) & (shown != r))
+            if n:
+                sizes = np.bincount(lab.ravel())[1:]
+                k = int(np.argmax(sizes))
+                if sizes[k] > size:
+                    piece, label, size = lab == k + 1, r, int(sizes[k])
+        if piece is None or size < max(SPLIT_MIN_PIXELS, SPLIT_MIN * target.object_pixels):
+            break
+        new = np.where(piece, SPLIT_LABEL, t).astype(np.int16)
+        sub = Evaluator(Target(new, target.value, target.window, target.res), ev.base,
+                        ev.hsv_of, ev.clock, ev.cancel, types=ev.key.types, slots=ev.key.slots)
+        rays = target.window.pixel_rays(target.res)
+        ys, xs = np.nonzero(piece)
+        tx, ty = rays[ys, xs].mean(0)
+        radius = math.sqrt(size / math.pi) * (2 * target.window.h / target.res) * z0
+        pop = starts(SPLIT_LABEL, types, radius, float(tx), float(ty), z0, rng, per_type=FEW_STARTS)
+        pop = evolve(pop, sub, left * SPLIT_SHARE, rng, target.window.h, z_range,
+                     focus=SPLIT_LABEL)
+        extra = pop[0].shapes[0].copy(region=label, op=Op.UNION)
+        trial = [Candidate(best.shapes + [extra], 0.5) for _ in range(2)]
+        trial = evolve(trial, ev, left * SPLIT_SHARE, rng, target.window.h, z_range, ops=OPS,
+                       on_best=publish)
+        if description_length(trial[0], priors) < description_length(best, priors):
+            best = trial[0]
+            rep.splits += 1
+        else:
+            break
+    rest = [c for c in pool if c is not best and c.signature != best.signature]
+    return [best] + rest
+
+
 def _starts_per_type(types, prior: dict, searching: bool) -> dict:
     """Random-rotation starts per type: a proposer's likely types (p >= 0.05) get the most."""
     if not searching:
@@ -195,25 +256,15 @@ def _starts_per_type(types, prior: dict, searching: bool) -> dict:
     return {t: (STARTS if prior.get(t, 0.0) >= 0.05 else FEW_STARTS) for t in types}
 
 
-def _choose_look(pop, ev, base, target, dec) -> str:
-    """Original (Lambert only) or the full look. Lambert alone leaves faces turned from the
-    light black, the full look's ambient never does; without such faces, whichever shades the
-    first guesses closer."""
-    if (dec.value[dec.mask] < 0.03).mean() > 0.003:
+def choose_look(dec) -> str:
+    """Original (Lambert only) or the full look (ambient, shadows, occlusion). Lambert alone
+    leaves the faces turned from the light black, and the default camera nearly always sees
+    some (20-28% of the examples' object pixels are exactly 0; 0.35% or more on each of 60
+    held-out single shapes); the full look's ambient leaves none (none of the examples'
+    pixels is 0, though shadows and occlusion put 0.1-3% below 0.03)."""
+    if (dec.value[dec.mask] <= 2.0 / 255).mean() > 0.0025:
         return "original"
-    ev(pop)
-    top = sorted(pop, key=lambda c: c.err)[:6]
-    orig = np.mean([c.err for c in top])
-    full_settings = search_settings(False, base.settings.hit_epsilon / 0.25,
-                                    base.settings.max_distance - 20.0)
-    keep = base.settings
-    base.settings = full_settings
-    trial = [Candidate(c.shapes) for c in top]
-    ev(trial)
-    if np.mean([c.err for c in trial]) < orig:
-        return "full"
-    base.settings = keep
-    return "original"
+    return "full"
 
 
 def _assemble(by_size, fitted, ev, rep) -> Candidate:

@@ -26,6 +26,7 @@ from .hyprender import Window
 
 REGION_WEIGHT = 1.0
 SHADE_WEIGHT = 1.0
+OCCLUDED_WEIGHT = 0.3    # focus mode: per pixel of another region the shape covers
 MARGIN = 1.15            # window side / the object's bounding-box side
 
 
@@ -93,6 +94,9 @@ def errors(target: Target, colour: np.ndarray, ids: np.ndarray, region_of: np.nd
         care = (t == 0) | (t == focus)
         obj = t == focus
         sil = ((covered != obj) & care).sum((1, 2))
+        # covering another region is allowed (the shape may pass behind it) but not free:
+        # a free pass made any larger shape hidden behind the others as good as the right one
+        sil = sil + OCCLUDED_WEIGHT * (covered & ~care & (t != DARK)).sum((1, 2))
         agree = covered & obj
     else:
         sil = (covered != obj).sum((1, 2))

@@ -109,6 +109,20 @@ class Evaluator:
         self.seconds += time.perf_counter() - t0
 
 
+    def label_map(self, cand: Candidate) -> np.ndarray:
+        """The region label each tile pixel of `cand`'s render shows (0: nothing)."""
+        from .packed import pack_batch
+        from .score import rendered_labels
+        rgb = {h.region: colorsys.hsv_to_rgb(*self.hsv_of(h.region)) for h in cand.shapes}
+        renderer = window_renderer(self.target.window)
+        batch = pack_batch([cand], self.base, rgb, renderer, self.key, self.target.res)
+        _, ids = next(render_packed(iter([batch]), self.target.window))
+        region_of = np.array([[0] + [h.region for h in cand.shapes]], np.int64)
+        self.renders += 1
+        self.clock.done += 1
+        return rendered_labels(ids, region_of)[0]
+
+
 def mutate_shape(h: ShapeHyp, step: float, rng, extent: float, z_range) -> ShapeHyp:
     """A Gaussian step of scale `step`: position (tangent units, `extent` = the window's half
     side), rotation, the free slots (lengths multiplicatively); sometimes one group only."""
