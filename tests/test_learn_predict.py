@@ -46,30 +46,81 @@ def test_bad_arrays_give_clear_messages(gl_ctx):
     _check_failure(*predict_image(np.array([["a"]], dtype=object)), "not numeric", "empty")
 
 
-def test_odd_but_valid_images_predict(tmp_path, rendered):
-    _, colour, mask = rendered
-    img = colour[0]
+def _resampled(mask, shape):
+    """`mask` (nearest) at `shape`: the ground truth in the frame of a downsampled input."""
+    yi = np.arange(shape[0]) * mask.shape[0] // shape[0]
+    xi = np.arange(shape[1]) * mask.shape[1] // shape[1]
+    return mask[yi][:, xi]
+
+
+def _iou(a, b):
+    return float((a & b).sum() / (a | b).sum())
+
+
+def _odd_images(tmp_path, img, truth):
+    """name: (source, the segmentation it must use or None: any that finds the object, the
+    RGB in 0..1 it must read as, its alpha or None), for a render `img` and its mask."""
+    f = img / 255.0
     grey = tmp_path / "grey.png"
     Image.fromarray(img).convert("L").save(grey)
-    rgba = np.dstack([img, np.where(mask[0], 255, 0).astype(np.uint8)])
+    g = np.asarray(Image.open(grey), np.float64)[..., None].repeat(3, 2) / 255
+    rgba = np.dstack([img, np.where(truth, 255, 0).astype(np.uint8)])
     alpha = tmp_path / "alpha.png"
     Image.fromarray(rgba, "RGBA").save(alpha)
     sixteen = tmp_path / "sixteen.png"
     Image.fromarray((img[..., 1].astype(np.uint16) * 257)).save(sixteen)
     huge = np.kron(img, np.ones((24, 24, 1), np.uint8))            # 3072 x 3072
-    cases = {"grey": grey, "alpha": alpha, "16-bit": sixteen, "huge": huge,
-             "float with NaN": np.where(mask[0][..., None], img / 255.0, np.nan),
-             "jpeg-ish noise": np.clip(img + np.random.default_rng(0).normal(0, 25, img.shape),
-                                       0, 255).astype(np.uint8)}
-    for name, source in cases.items():
-        scene, info = predict_image(source)
+    noisy = np.clip(img + np.random.default_rng(0).normal(0, 25, img.shape), 0, 255).astype(np.uint8)
+    return {"grey": (grey, None, g, None),
+            "alpha": (alpha, "alpha", f, truth.astype(float)),
+            "16-bit": (sixteen, None, f[..., 1:2].repeat(3, 2), None),
+            # read at 1024 x 1024 (area average of 3 x 3): the render's pixels 8 x 8 each
+            "huge": (huge, "render background", np.kron(f, np.ones((8, 8, 1))), None),
+            "float with NaN": (np.where(truth[..., None], f, np.nan), None,
+                               np.where(truth[..., None], f, 0.0), None),
+            "jpeg-ish noise": (noisy, None, noisy / 255.0, None)}
+
+
+def test_odd_but_valid_images_read_as_their_pixels(tmp_path, rendered):
+    """Grey, alpha, 16-bit, huge, NaN-holed float and noisy images read as the numbers they
+    hold (to float32 precision), with the alpha channel only where there is one."""
+    from sdfcore.learn.image_input import load_image
+    _, colour, mask = rendered
+    for name, (source, _, rgb, alpha) in _odd_images(tmp_path, colour[0], mask[0]).items():
+        got, got_alpha = load_image(source)
+        assert got.shape == rgb.shape and got.dtype == np.float32, name
+        err = float(np.abs(got - rgb).max())
+        assert err < 1e-6, (name, err)
+        if alpha is None:
+            assert got_alpha is None, name
+        else:
+            assert np.abs(got_alpha - alpha).max() < 1e-6, name
+
+
+def test_odd_but_valid_images_predict(tmp_path, rendered):
+    """Each odd input is read, separated and explained: the object mask is the render's own
+    (IoU > 0.88; measured 0.917 for the NaN background, 0.954-1.0 for the rest), by alpha where
+    there is one and by the render's background for the exact picture, and the scene's
+    silhouette covers the object (IoU with the render's mask > 0.65; measured 0.75-0.85 at
+    300 renders). Rejecting every image without alpha fails here."""
+    _, colour, mask = rendered
+    truth = mask[0]
+    for name, (source, method, _, _) in _odd_images(tmp_path, colour[0], truth).items():
+        # a render budget: the same search on any machine and load
+        scene, info = predict_image(source, refine_seconds=1.0, renders=300)
         assert isinstance(info["message"], str) and info["message"], name
-        assert 0.0 <= info["confidence"] <= 1.0, name
-        if scene.shapes:
-            scene.validate()
-            assert info["mask"].dtype == bool and info["mask"].any(), name
-    _, info = predict_image(alpha)
-    assert info["segmentation"] == "alpha"
+        assert 0.0 < info["confidence"] <= 1.0, (name, info["message"])
+        assert len(scene.shapes) >= 1, (name, info["message"])
+        scene.validate()
+        if method is not None:
+            assert info["segmentation"] == method, (name, info["segmentation"])
+        assert info["segmentation"] != "alpha" or name == "alpha", name
+        m = info["mask"]
+        assert m.dtype == bool and m.shape == info["silhouette"].shape, name
+        gt = _resampled(truth, m.shape)
+        assert _iou(m, gt) > 0.88, (name, info["segmentation"], _iou(m, gt))
+        assert _iou(info["silhouette"], gt) > 0.65, (name, _iou(info["silhouette"], gt))
+        assert info["silhouette_iou"] == pytest.approx(_iou(info["silhouette"], m), abs=1e-6)
 
 
 def test_cli_predict_writes_a_scene_or_says_why(tmp_path, rendered):
