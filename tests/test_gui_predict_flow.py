@@ -341,9 +341,7 @@ def test_real_core_on_a_render_of_the_bottle(display, tmp_path, renderer):
                         scene=ROOT / "examples" / "csg_union.csv", timeout=240, module=THIS)
     assert r["job"][0] == "done", r["job"]
     assert r["job"][3]                      # budget none: nothing to stop
-    if "weights" in r["job"][2] and "not found" in r["job"][2]:
-        # no trained model in this checkout: the editor says so and changes nothing
-        assert "not found" in r["error_shown"] and r["undo_steps"] == 0
-    else:
-        assert r["shapes"] >= 1 and r["overlay"] and r["framed"], r
-        assert r["undo_steps"] == 1 and r["after_undo"], r
+    # the weights are shipped (sdfcore/learn/weights): "not found" is a failure, not a pass
+    assert not r["error_shown"] and "not found" not in r["job"][2], r
+    assert r["shapes"] >= 1 and r["overlay"] and r["framed"], r
+    assert r["undo_steps"] == 1 and r["after_undo"], r
