@@ -300,6 +300,32 @@ def scenario_viewport_pixels(app, out):
     save(out, r)
 
 
+OUTLINER_NAMES = ("oooo", "oooooooooo")       # ring glyphs: one hole each, six more in the second
+
+
+def scenario_outliner_text(app, out):
+    """The outliner with one shape named OUTLINER_NAMES[k], k = 0, 1: the left panel's pixels,
+    its row's rectangle, label and text width as ImGui measures it."""
+    from imgui_bundle import imgui
+    from app.panels import LEFT_WIDTH
+    from sdfcore.scene import Scene, Shape
+    st, r = app.state, {"rows": [], "labels": [], "widths": [], "heights": []}
+    for k, name in enumerate(OUTLINER_NAMES):
+        shape = Shape.of(2, slots={"a": 0.8}, rgb=(0.9, 0.1, 0.1)).copy(name=name)
+        st.replace_scene(Scene(shapes=[shape], name="text.csv"), None)
+        st.select(None)
+        yield from frames(2)
+        yield from settle(app)
+        np.save(Path(out) / f"panel{k}.npy", app.read_window()[:, :LEFT_WIDTH])
+        label = f"{0:2d} + {name}"                 # as the outliner writes it
+        r["rows"].append(app.rects["outliner.row0"])
+        r["labels"].append(label)
+        size = imgui.calc_text_size(label)
+        r["widths"].append(size.x)
+        r["heights"].append(size.y)
+    save(out, r)
+
+
 # --- the tests ------------------------------------------------------------------------------------
 def test_add_sphere_drag_radius_undo_save_reload(display, tmp_path):
     r, out = run_scenario("scenario_edit_save_reload", display, tmp_path)
@@ -374,13 +400,45 @@ def test_viewport_shows_shape_where_camera_projects_it(display, tmp_path):
     assert orange(np.load(out / "window3.npy")) > 100
 
 
-def test_imgui_panels_draw_text(display, tmp_path):
-    r, out = run_scenario("scenario_viewport_pixels", display, tmp_path)
-    img = np.load(out / "window.npy").astype(int)
-    x = int(r["viewport_rect"][0])
-    panel = img[60:400, 5:x - 5]                      # the outliner, below its title bar
-    background = np.median(panel.reshape(-1, 3), axis=0)
-    text = np.abs(panel - background).sum(-1) > 150
-    assert background.max() < 80                      # a dark panel ...
-    assert text.sum() > 100                           # ... with light text on it
+def _glyphs(panel, row):
+    """(ink mask, 8-connected components, components with a hole) in the row's rectangle:
+    ink is what differs from the row's background by > 150 (sum over RGB)."""
+    from scipy import ndimage
+    (x0, y0), (x1, y1) = row
+    view = panel[int(y0):int(y1), int(x0):int(x1)].astype(int)
+    ink = np.abs(view - np.median(view.reshape(-1, 3), axis=0)).sum(-1) > 150
+    lab, n = ndimage.label(ink, structure=np.ones((3, 3)))
+    rings = sum(int(ndimage.binary_fill_holes(lab == j).sum() > (lab == j).sum())
+                for j in range(1, n + 1))
+    return ink, n, rings
 
+
+def test_imgui_panels_draw_text(display, tmp_path):
+    """Text is drawn, not just widget frames: renaming the outliner's shape from 4 to 10 o's
+    changes its row only, the row's ink widens by exactly ImGui's measure of the 6 added
+    glyphs, and each added glyph is one more ring (a component with a hole; solid glyph
+    boxes have none, invisible text has no ink)."""
+    r, out = run_scenario("scenario_outliner_text", display, tmp_path)
+    panels = [np.load(out / f"panel{k}.npy").astype(int) for k in (0, 1)]
+    row = r["rows"][0]
+    assert r["rows"][1] == row
+    (x0, y0), (x1, y1) = row
+    background = np.median(panels[0][60:400].reshape(-1, 3), axis=0)
+    assert background.max() < 80                      # a dark panel ...
+    changed = np.abs(panels[0] - panels[1]).sum(-1) > 0
+    ys, xs = np.nonzero(changed)
+    assert len(ys) > 20                               # ... whose row shows the new name ...
+    assert x0 <= xs.min() and xs.max() < x1 and y0 <= ys.min() and ys.max() < y1   # ... only there
+    found = [_glyphs(p, row) for p in panels]
+    spans = []
+    for (ink, n, rings), label, width, height in zip(found, r["labels"], r["widths"], r["heights"]):
+        cols = np.nonzero(ink.any(0))[0]
+        lines = np.nonzero(ink.any(1))[0]
+        spans.append(cols.max() - cols.min() + 1)
+        # light glyphs, one line of text, no wider than ImGui's measure of the label
+        assert 0 < lines.max() - lines.min() + 1 <= height < y1 - y0, label
+        assert width - 2 * width / len(label) < spans[-1] <= width, (label, spans[-1], width)
+        assert rings >= label.count("o"), (label, n, rings)
+    added = len(OUTLINER_NAMES[1]) - len(OUTLINER_NAMES[0])
+    assert spans[1] - spans[0] == r["widths"][1] - r["widths"][0]          # 42 px measured
+    assert found[1][1] - found[0][1] == added and found[1][2] - found[0][2] == added
