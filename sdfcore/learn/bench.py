@@ -64,13 +64,16 @@ def _nanmean(v):
 def _summary(rows: list[dict]) -> dict:
     times = [r["time"] for r in rows]
     out = {"n": len(rows), "time_median": float(np.median(times)), "time_p90": float(np.percentile(times, 90))}
-    for k in ("type_acc", "count_exact", "count_shown", "vol_iou", "vol_iou_true_depth",
+    for k in ("type_acc", "count_exact", "count_shown", "count_over", "vol_iou",
+              "vol_iou_true_depth",
               "chamfer_l1", "novel_iou",
               "input_iou", "psnr", "ssim", "confidence", "low_confidence"):
         if any(k in r for r in rows):
             out[k] = _nanmean([r.get(k) for r in rows])
     if any("depth_error" in r for r in rows):
         out["depth_error_median"] = float(np.nanmedian([r.get("depth_error", math.nan) for r in rows]))
+    if times:
+        out["time_max"] = float(np.max(times))
     if any("cnn_time" in r for r in rows):      # the forward alone: median, like the time
         out["cnn_time"] = float(np.nanmedian([r.get("cnn_time", math.nan) for r in rows]))
     return out
@@ -96,6 +99,7 @@ def score_scenes(preds, gts, images, times, extra=None) -> list[dict]:
         r = {"time": times[i], "type_acc": type_accuracy(preds[i], gts[i]),
              "count_exact": float(len(preds[i].shapes) == len(gts[i].shapes)),
              "count_shown": float(len(preds[i].shapes) == shown[i]),
+             "count_over": float(len(preds[i].shapes) > shown[i]),
              "novel_iou": novel[i], "input_iou": iou(pm[i], gm[i]) if preds[i].shapes else 0.0,
              "psnr": psnr(pc[i], gc[i]), "ssim": ssim(pc[i], gc[i])}
         r.update(volume_metrics(preds[i], gts[i]))
@@ -194,11 +198,13 @@ def _fmt(v, digits=3):
 
 
 COLUMNS = (("type_acc", "type acc"), ("count_exact", "exact count"),
-           ("count_shown", "exact shown count"), ("vol_iou", "vol IoU"),
+           ("count_shown", "exact shown count"), ("count_over", "more than shown"),
+           ("vol_iou", "vol IoU"),
            ("vol_iou_true_depth", "vol IoU at true depth"), ("depth_error_median", "depth error median"),
            ("novel_iou", "novel-view sil IoU"), ("input_iou", "input-view sil IoU"),
            ("chamfer_l1", "Chamfer-L1"), ("psnr", "PSNR dB"), ("ssim", "SSIM"),
-           ("time_median", "time median s"), ("time_p90", "time p90 s"))
+           ("time_median", "time median s"), ("time_p90", "time p90 s"),
+           ("time_max", "time max s"))
 
 
 def table(results: dict) -> str:
@@ -221,7 +227,8 @@ def chart(results: dict, path) -> None:
     from ..io_utils import atomic_path
     names = [n for n in ("1 shape", "2-4 with ops") if n in results]
     fig, axes = plt.subplots(1, max(1, len(names)), figsize=(6.5 * max(1, len(names)), 4.6), squeeze=False)
-    markers = {"CNN": "o", "CNN + refine": "s", "optimise from scratch": "^", "NeRF": "D"}
+    markers = {"CNN": "o", "CNN + refine": "s", "optimise from scratch": "^", "NeRF": "D",
+               "explain": "*"}
     for ax, name in zip(axes[0], names):
         for row, label, style in (
                 (CEILING_ROWS[0], "ground truth at the CNN's depth (same image)", "--"),
@@ -325,7 +332,8 @@ def machine() -> str:
 
 def run_accuracy_bench(per_stratum=60, strata=None, budgets=(0.5, 2.0), refine_scenes=12,
                        nerf_scenes=3, out_dir="docs", weights=None, progress=None, cancel=None,
-                       json_path=None, bottle=True):
+                       json_path=None, bottle=True, explain_budgets=(0, 0.1, 0.5, 2, 5),
+                       explain_scenes=24, examples=True):
     import torch
     from ..jobs import check, no_progress
     progress = progress or no_progress
@@ -361,6 +369,11 @@ def run_accuracy_bench(per_stratum=60, strata=None, budgets=(0.5, 2.0), refine_s
             p, t = run_scratch(d, b, refine_scenes)
             res[f"optimise from scratch {b:g}s (best of 4)"] = _summary(
                 score_scenes(p, sub["scenes"], sub["images"], t))
+        if explain_scenes > 0:
+            from .bench_explain import explain_rows
+            progress(si / len(chosen), f"{st.name}: explain")
+            res.update(explain_rows(d, st.name, explain_budgets, min(explain_scenes, per_stratum),
+                                    score_scenes, _summary, weights))
         if st.name == "2-4 with ops" and nerf_scenes > 0:
             from .nerf import nerf_rows
             progress(si / len(chosen), f"{st.name}: NeRF")
@@ -380,11 +393,17 @@ def run_accuracy_bench(per_stratum=60, strata=None, budgets=(0.5, 2.0), refine_s
                        + f"{b['train']} training / {b['test']} test images, {b['epochs']} epochs, "
                        f"training {b['train_seconds']:.0f} s, {b['ms_per_image']:.1f} ms per image "
                        "(batch 100).\n\n" + bottle_baseline.table(b))
+    from . import bench_explain as BE
+    example_rows = BE.run_examples(2.0, weights) if examples else []
     chart(results, out / "accuracy_chart.png")
     text = (HEADER + f"\nMachine: {machine()}; the machine was shared with other jobs. "
-            f"Bench wall time {time.time() - t0:.0f} s, {per_stratum} scenes per stratum.\n\n"
-            "## Goals\n\n" + goals(results) + "\n\n## Per stratum\n" + table(results)
-            + bottle_text)
+            f"Bench wall time {time.time() - t0:.0f} s, {per_stratum} scenes per stratum "
+            f"({explain_scenes} for the explain rows).\n\n"
+            "## Goals of the redesign (explain, 2 s)\n\n" + BE.goals(results, example_rows, "explain 2s")
+            + "\n\n## The bundled examples (256x256, default camera and look, explain 2 s)\n\n"
+            + BE.examples_table(example_rows)
+            + "\n\n## Goals of the first design (CNN + refine)\n\n" + goals(results)
+            + "\n\n## Per stratum\n" + table(results) + bottle_text)
     from ..io_utils import atomic_write_text
     atomic_write_text(out / "accuracy.md", text + "\n")
     progress(1.0, "done")

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -18,11 +19,15 @@ def register(sub) -> None:
     p.add_argument("--no-resume", action="store_true", help="start over even if OUT has a checkpoint")
     p.set_defaults(func=_train)
 
-    p = sub.add_parser("predict", help="image -> scene CSV (CNN, optional refinement)")
+    p = sub.add_parser("predict", help="image -> scene CSV (explain the image by rendering, or "
+                       "the CNN baseline)")
     p.add_argument("image")
     p.add_argument("-o", "--output", required=True, help="scene CSV to write")
-    p.add_argument("--refine", type=float, default=0.0, metavar="SECONDS",
-                   help="refine against the image for this many seconds (default 0)")
+    p.add_argument("--refine", type=float, default=2.0, metavar="SECONDS",
+                   help="search / refinement budget in seconds (default 2; 0: proposals only)")
+    p.add_argument("--method", choices=("explain", "cnn"), default="explain",
+                   help="explain: decompose, propose, render and compare, keep the simplest "
+                   "(default); cnn: the multi-slot CNN with soft-render refinement")
     p.add_argument("--max-shapes", type=int, default=None, help="keep at most K shapes")
     p.add_argument("--weights", help="safetensors file (default: the shipped model)")
     p.add_argument("--json", action="store_true", help="print the info as JSON")
@@ -41,6 +46,11 @@ def register(sub) -> None:
     a.add_argument("--weights", help="safetensors file (default: the shipped model)")
     a.add_argument("--json", help="also write the raw results as JSON here")
     a.add_argument("--no-bottle", action="store_true", help="skip the paper-1 bottle baseline")
+    a.add_argument("--explain-budgets", default="0,0.1,0.5,2,5",
+                   help="budgets in seconds of the explain method (0: proposals only)")
+    a.add_argument("--explain-scenes", type=int, default=24,
+                   help="scenes per stratum for the explain rows (0: skip)")
+    a.add_argument("--no-examples", action="store_true", help="skip the bundled examples")
     a.set_defaults(func=_bench_accuracy)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
@@ -79,7 +89,7 @@ def _predict(args) -> int:
     from .image_input import ImageInputError
     from .predict import predict_image
     try:
-        scene, info = predict_image(args.image, refine_seconds=args.refine,
+        scene, info = predict_image(args.image, refine_seconds=args.refine, method=args.method,
                                     max_shapes=args.max_shapes, progress=TextProgress("predict"),
                                     weights=args.weights)
     except ImageInputError as e:
@@ -90,13 +100,28 @@ def _predict(args) -> int:
         return 2
     write_scene(args.output, tidy(scene), filename=Path(args.image).name)
     if args.json:
+        info = dict(info, process_seconds=_process_seconds())
         print(json.dumps({k: v for k, v in info.items() if k in
-                          ("confidence", "low_confidence", "message", "shapes", "timings",
-                           "segmentation", "refined")}, indent=1, default=str))
+                          ("confidence", "low_confidence", "message", "advice", "shapes",
+                           "timings", "segmentation", "refined", "method", "regions", "look",
+                           "renders", "process_seconds")}, indent=1, default=str))
     else:
+        t = info.get("timings", {}).get("total", math.nan)
         print(f"{args.output}: {len(scene.shapes)} shapes, confidence {info['confidence']:.2f}. "
-              f"{info['message']}")
+              f"{info['message']} ({t:.2f} s in-process, {_process_seconds():.2f} s since the "
+              "process started)")
     return 0
+
+
+def _process_seconds() -> float:
+    """Wall seconds since this process started (what a user waits for, imports included)."""
+    import os
+    import time
+    with open(f"/proc/{os.getpid()}/stat") as f:
+        start_ticks = int(f.read().rsplit(")", 1)[1].split()[19])
+    with open("/proc/uptime") as f:
+        uptime = float(f.read().split()[0])
+    return uptime - start_ticks / os.sysconf("SC_CLK_TCK")
 
 
 def _bench_accuracy(args) -> int:
@@ -107,5 +132,7 @@ def _bench_accuracy(args) -> int:
     run_accuracy_bench(per_stratum=args.per_stratum, strata=strata, budgets=budgets,
                        refine_scenes=args.refine_scenes, nerf_scenes=args.nerf_scenes,
                        out_dir=args.out, weights=args.weights, progress=TextProgress("bench"),
-                       json_path=args.json, bottle=not args.no_bottle)
+                       json_path=args.json, bottle=not args.no_bottle,
+                       explain_budgets=[float(b) for b in args.explain_budgets.split(",") if b.strip()],
+                       explain_scenes=args.explain_scenes, examples=not args.no_examples)
     return 0

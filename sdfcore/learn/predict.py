@@ -17,6 +17,7 @@ from ..scene import Camera, Light, Scene
 from .predict_cnn import LOW_CONFIDENCE, _fail, predict_cnn, prepare  # noqa: F401 (re-exported)
 
 METHODS = ("explain", "cnn")
+MIN_PHOTO_OBJECT = 0.003      # of a photo's frame: smaller segments are specks of clutter
 FINAL_CHECK_S = 0.02           # the silhouette check at the end, at most 256 pixels a side
 
 
@@ -108,9 +109,11 @@ def predict_explain(image_path_or_array, *, refine_seconds=2.0, max_shapes=None,
     progress(0.05, "separating the object")
     from .segment import object_mask
     mask, method = object_mask(rgb, alpha)
-    if mask.sum() < 12:
+    photo = method not in ("alpha", "render background")
+    if mask.sum() < 12 or (photo and mask.mean() < MIN_PHOTO_OBJECT):
         return _explain_fail(f"no object found ({method}): the image looks like plain "
-                             "background", mask=mask)
+                             "background" + (", or the object fills the frame or touches every "
+                                             "edge" if photo else ""), mask=mask)
     if mask.mean() > 0.97:
         return _explain_fail(f"the object could not be separated from the background ({method}):"
                              " it covers the whole image", mask=mask)

@@ -38,6 +38,7 @@ PRIOR_PIXELS = 3.0           # tile pixels per nat of a type's improbability (pr
 PRIOR_FLOOR = 0.01
 POLISH_SIGNATURES = 2        # type/operation lists polished side by side
 JOINT_SHARE = 0.6            # of the search time left after the regions, before splits
+SPLIT_RESERVE = 0.25         # of the search, one region: kept for a split
 MAX_SPLITS = 2               # extra shapes for regions one shape leaves unexplained
 SPLIT_MIN = 0.04             # of the object: a smaller unexplained piece is left as error
 SPLIT_MIN_PIXELS = 12        # tile pixels
@@ -61,7 +62,9 @@ class Report:
 
 def search_settings(original_look: bool, pixel: float, z0: float) -> RenderSettings:
     """Settings of hypothesis renders; `pixel`: the input image's pixel footprint (tangent
-    units), so a silhouette's edge lands where the image's renderer put it."""
+    units). The hit test is the generator's (a quarter of a pixel), so a silhouette's edge
+    lands where the dataset's renderer put it; `sdfnet render`'s default (1e-4 relative)
+    draws edges up to a quarter pixel thinner, about 0.1 of the edge pixels."""
     st = RenderSettings(original_look=original_look, shadows=not original_look,
                         ambient_occlusion=not original_look)
     st.max_steps = 96
@@ -110,8 +113,16 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
     hsv_of = lambda k: hsv.get(k, (0, 0, 1))       # noqa: E731
     slots = max(4, len(regions))
 
+    def tick():
+        if finite and seconds > 0:
+            progress(min(1.0, clock.now() / seconds), "explaining the image")
+        else:
+            progress(0.5, f"explaining the image: {clock.done} renders (until stopped)")
+
     def evaluator(tgt, scene):
-        return Evaluator(tgt, scene, hsv_of, clock, cancel, types=types, slots=slots)
+        ev = Evaluator(tgt, scene, hsv_of, clock, cancel, types=types, slots=slots)
+        ev.on_batch = tick
+        return ev
     ev = evaluator(target, base)
     sched = seconds if finite else SCHEDULE_CAP
     searching = seconds >= MIN_SEARCH
@@ -132,7 +143,8 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
     protected: dict[int, set] = {}
     total_px = sum(r.pixels for r in regions)
     single = len(regions) == 1
-    focus_budget = search_sched * (1.0 if single else FOCUS_SHARE)
+    # one region: most of the search, the rest for a second shape of its colour (or polish)
+    focus_budget = search_sched * ((1.0 - SPLIT_RESERVE) if single else FOCUS_SHARE)
     for r in by_size:
         tx, ty, radius = region_start(dec, r.label, camera, z0)
         prior = (priors or {}).get(r.label, {})

@@ -77,6 +77,7 @@ class Evaluator:
         # its types in blocks, so a scene's program holds only the blocks of its types
         self.key = SlotProgramKey(tuple(sorted(types)), (0, 1, 2), max(1, slots), blocks=4)
         self.clock, self.cancel = clock, cancel
+        self.on_batch = None            # called after every batch (progress)
         self.renders = 0
         self.seconds = 0.0
 
@@ -106,6 +107,8 @@ class Evaluator:
                 c.err = float(e)
             self.renders += len(part)
             self.clock.done += len(part)
+            if self.on_batch is not None:
+                self.on_batch()
         self.seconds += time.perf_counter() - t0
 
 
