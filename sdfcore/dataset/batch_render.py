@@ -433,6 +433,12 @@ def screen_rect(scene: Scene, width: int, height: int, pad: int = 2, window=None
     if window is None:
         tan = math.tan(math.radians(scene.camera.fov_y) / 2)
         window = (0.0, 0.0, tan * width / height, tan)
+    return tangent_rect(p, window, width, height, pad)
+
+
+def tangent_rect(p: np.ndarray, window, width: int, height: int, pad: int = 2):
+    """The pixel rectangle (x, y, w, h), GL's origin, holding tangent-space points p (N, 2)
+    seen through `window` (ox, oy, hx, hy); None when it falls outside the tile."""
     ox, oy, hx, hy = window
     x = (p[:, 0] - ox) / hx
     y = (p[:, 1] - oy) / hy

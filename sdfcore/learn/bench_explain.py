@@ -12,8 +12,6 @@ import glob
 import math
 import time
 
-import numpy as np
-
 EXPLAIN_STRATA = ("1 shape", "2-4 union", "2-4 with ops")
 EXAMPLE_SIZE = 256
 

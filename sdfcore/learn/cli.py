@@ -116,7 +116,6 @@ def _predict(args) -> int:
 def _process_seconds() -> float:
     """Wall seconds since this process started (what a user waits for, imports included)."""
     import os
-    import time
     with open(f"/proc/{os.getpid()}/stat") as f:
         start_ticks = int(f.read().rsplit(")", 1)[1].split()[19])
     with open("/proc/uptime") as f:

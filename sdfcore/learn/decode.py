@@ -77,6 +77,20 @@ def silhouettes(scenes: list[Scene], width: int, height: int) -> np.ndarray:
     return np.concatenate(out)
 
 
+def silhouette_like(scene: Scene, mask: np.ndarray, side: int = 256) -> np.ndarray:
+    """The scene's silhouette in `mask`'s frame, rendered at most `side` pixels a side and
+    sampled up (a 4000-pixel photo costs no more to check than a 256 one)."""
+    h, w = mask.shape
+    scale = min(1.0, side / max(h, w))
+    sw, sh = max(16, round(w * scale)), max(16, round(h * scale))
+    sil = silhouettes([scene], sw, sh)[0] if scene.shapes else np.zeros((sh, sw), bool)
+    if (sh, sw) != (h, w):
+        yi = np.minimum((np.arange(h) * sh / h).astype(int), sh - 1)
+        xi = np.minimum((np.arange(w) * sw / w).astype(int), sw - 1)
+        sil = sil[yi][:, xi]
+    return sil
+
+
 def renders(scenes: list[Scene], width: int, height: int):
     """(colour uint8 (N, H, W, 3), masks) through the same all-types slot program."""
     from .. import primitives as prims

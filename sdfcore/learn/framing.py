@@ -24,16 +24,18 @@ def sky(height: int, width: int, settings: RenderSettings | None = None) -> np.n
     return np.broadcast_to(col[:, None, :], (height, width, 3)).astype(np.float32)
 
 
-def object_window(mask: np.ndarray) -> tuple[float, float, float]:
-    """(x0, y0, side) in source pixels of the square window around the mask's bounding box."""
+def object_window(mask: np.ndarray, margin: float = MARGIN,
+                  min_side: float = MIN_SIDE) -> tuple[float, float, float]:
+    """(x0, y0, side) in source pixels of the square window around the mask's bounding box:
+    `margin` times its longer side (plus 2 px), at least `min_side` of the frame's height."""
     h, w = mask.shape
     ys, xs = np.nonzero(mask)
     if len(xs) == 0:
         side = float(min(h, w))
         return (w - side) / 2, (h - side) / 2, side
     x0, x1, y0, y1 = xs.min(), xs.max() + 1, ys.min(), ys.max() + 1
-    side = max(x1 - x0, y1 - y0) * MARGIN + 2
-    side = float(max(side, MIN_SIDE * h))
+    side = max(x1 - x0, y1 - y0) * margin + 2
+    side = float(max(side, min_side * h))
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
     return cx - side / 2, cy - side / 2, side
 

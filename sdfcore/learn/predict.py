@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from ..scene import Camera, Light, Scene
+from ..scene import Camera, Light
 from .predict_cnn import LOW_CONFIDENCE, _fail, predict_cnn, prepare  # noqa: F401 (re-exported)
 
 METHODS = ("explain", "cnn")
@@ -146,15 +146,8 @@ def predict_explain(image_path_or_array, *, refine_seconds=2.0, max_shapes=None,
     if max_shapes is not None and len(scene.shapes) > max_shapes:
         scene.shapes = scene.shapes[:max(1, int(max_shapes))]
     progress(0.92, "checking the silhouette")
-    from .decode import iou, silhouettes
-    h, w = mask.shape
-    scale = min(1.0, 256 / max(h, w))
-    sw, sh = max(16, round(w * scale)), max(16, round(h * scale))
-    sil = silhouettes([scene], sw, sh)[0] if scene.shapes else np.zeros((sh, sw), bool)
-    if (sh, sw) != (h, w):
-        yi = np.minimum((np.arange(h) * sh / h).astype(int), sh - 1)
-        xi = np.minimum((np.arange(w) * sw / w).astype(int), sw - 1)
-        sil = sil[yi][:, xi]
+    from .decode import iou, silhouette_like
+    sil = silhouette_like(scene, mask)
     sil_iou = iou(sil, mask)
     explained = 1.0 - min(1.0, rep.err / max(1, rep.object_pixels)) if scene.shapes else 0.0
     confidence = float(np.clip(min(sil_iou, explained), 0, 1))

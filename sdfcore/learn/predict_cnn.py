@@ -25,7 +25,6 @@ def _fail(message: str, mask=None, **extra) -> tuple[Scene, dict]:
 
 def prepare(rgb: np.ndarray, alpha):
     """(framed crop, framed mask, window, descriptor, full mask, method) or a failure message."""
-    from . import framing
     from .segment import object_mask
     mask, method = object_mask(rgb, alpha)
     frac = mask.mean()
@@ -116,15 +115,8 @@ def predict_cnn(image_path_or_array, *, refine_seconds: float = 0, max_shapes=No
         timings["refine"] = time.perf_counter() - t2
         refined = rep.get("improved", False)
     progress(0.9, "checking the silhouette")
-    from .decode import iou, silhouettes
-    h, w = mask.shape
-    scale = min(1.0, 256 / max(h, w))
-    sw, sh = max(16, round(w * scale)), max(16, round(h * scale))
-    sil = silhouettes([scene], sw, sh)[0] if scene.shapes else np.zeros((sh, sw), bool)
-    if (sh, sw) != (h, w):
-        yi = np.minimum((np.arange(h) * sh / h).astype(int), sh - 1)
-        xi = np.minimum((np.arange(w) * sw / w).astype(int), sw - 1)
-        sil = sil[yi][:, xi]
+    from .decode import iou, silhouette_like
+    sil = silhouette_like(scene, mask)
     sil_iou = iou(sil, mask)
     type_conf = float(np.mean([s["type_prob"] for s in shape_info])) if shape_info else 0.0
     confidence = float(np.clip(sil_iou * np.sqrt(type_conf), 0, 1))

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..hues import MIN_SATURATION, MIN_VALUE, hue_clusters, hue_degrees, hue_distance
+from ..hues import MIN_SATURATION, MIN_VALUE, hue_clusters, hue_degrees
 
 
 DARK = 255                # label of object pixels whose hue cannot be read
@@ -171,8 +171,3 @@ def _photo_regions(rgb, mask):
     bright = px[px.max(-1) >= np.quantile(px.max(-1), 0.5)]
     h, s, v = colorsys.rgb_to_hsv(*np.median(bright, 0))
     return labels, [Region(1, (h, s, 1.0), int(mask.sum()))]
-
-
-def region_hue_error(a_hsv, b_hsv) -> float:
-    """Hue difference in turns (0..0.5)."""
-    return hue_distance(a_hsv[0] * 360.0, b_hsv[0] * 360.0) / 360.0

@@ -12,14 +12,13 @@ the two renders.
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ... import codegen
 from ... import primitives as prims
-from ...dataset.batch_render import FLOATS_PER_SLOT, AtlasBatch, atlas_grid
+from ...dataset.batch_render import FLOATS_PER_SLOT, AtlasBatch, atlas_grid, tangent_rect
 from ...scene import Op
 from .hypothesis import free_slots
 
@@ -96,7 +95,7 @@ def pack_batch(cands, base, hsv_rgb: dict, renderer, key, res: int) -> AtlasBatc
     rgb = np.array([hsv_rgb[h.region] for h in hyps], float).reshape(n, 3)
     records = codegen.pack_records(rot, pos, dims, rgb, np.zeros(n), sc, radii)
     # program per candidate, kind (type case, operation) per shape
-    keys, blob_rows = [], []
+    keys = []
     stride = -(-key.slots * FLOATS_PER_SLOT * 4 // renderer._align) * renderer._align
     blob = np.zeros((len(cands), stride // 4), np.float32)
     proxies, rects = [], []
@@ -142,19 +141,11 @@ def _projected_corners(lo, hi, rot, pos, cam, basis):
     return out
 
 
-def _rect(corners, union, window, res: int, pad: int = 2):
-    """Scissor rectangle (x, y, w, h) of the union shapes' corners, as screen_rect."""
+def _rect(corners, union, window, res: int):
+    """Scissor rectangle of the union shapes' corners (screen_rect's, from packed corners)."""
     if not union:
         return None
     p = corners[union].reshape(-1, 2)
     if np.isnan(p).any():
         return (0, 0, res, res)
-    x = (p[:, 0] - window.ox) / window.h
-    y = (p[:, 1] - window.oy) / window.h
-    x0 = max(0, math.floor((x.min() + 1) / 2 * res) - pad)
-    x1 = min(res, math.ceil((x.max() + 1) / 2 * res) + pad)
-    y0 = max(0, math.floor((y.min() + 1) / 2 * res) - pad)
-    y1 = min(res, math.ceil((y.max() + 1) / 2 * res) + pad)
-    if x1 <= x0 or y1 <= y0:
-        return None
-    return (x0, y0, x1 - x0, y1 - y0)
+    return tangent_rect(p, (window.ox, window.oy, window.h, window.h), res, res)

@@ -42,19 +42,6 @@ class Target:
         return int((self.labels > 0).sum())
 
 
-def object_window(mask: np.ndarray, margin: float = MARGIN) -> tuple[float, float, float]:
-    """(x0, y0, side) in pixels: a square around the mask's bounding box."""
-    h, w = mask.shape
-    ys, xs = np.nonzero(mask)
-    if len(xs) == 0:
-        side = float(min(h, w))
-        return (w - side) / 2, (h - side) / 2, side
-    x0, x1, y0, y1 = xs.min(), xs.max() + 1, ys.min(), ys.max() + 1
-    side = max(x1 - x0, y1 - y0) * margin + 2
-    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-    return cx - side / 2, cy - side / 2, float(side)
-
-
 def make_target(dec: Decomposition, fov_y: float, max_res: int) -> Target:
     """The decomposition at the tile's pixels. A tile pixel stands for one image pixel every
     `k` (the smallest stride that fits the window in `max_res`), and its ray passes through
@@ -62,7 +49,8 @@ def make_target(dec: Decomposition, fov_y: float, max_res: int) -> Target:
     exactly, where sampling the image elsewhere (nearest or averaged) puts an error floor of
     about half the silhouette's perimeter under every hypothesis, the true one included."""
     h, w = dec.mask.shape
-    x0, y0, side = object_window(dec.mask)
+    from ..framing import object_window
+    x0, y0, side = object_window(dec.mask, MARGIN, 0.0)
     k = max(1, math.ceil(side / max_res))
     res = max(8, math.ceil(side / k))
     c = k // 2

@@ -21,8 +21,8 @@ import numpy as np
 from ...dataset.batch_render import SlotProgramKey
 from ...scene import Op
 from ..ambiguity import is_length
-from .hypothesis import ShapeHyp, free_slots, random_quaternion, quat_multiply, scene_of, \
-    sized_dims, small_rotation
+from .hypothesis import ShapeHyp, free_slots, random_quaternion, quat_multiply, sized_dims, \
+    small_rotation
 from .hyprender import render_packed, window_renderer
 from .score import errors
 
