@@ -1,8 +1,8 @@
 """Panels: plain functions of the editor state (and the app's services), one file per panel.
 
 ``draw_all`` lays them out like Blender or Unity: a menu bar, the outliner on the left, the
-viewport in the middle, the inspector (with Render, Jobs and Dataset tabs) on the right and a
-status bar along the bottom.
+viewport in the middle, the inspector (with Render, Jobs, Dataset and Latent tabs) on the
+right and a status bar along the bottom.
 """
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ def mark(app, key: str) -> None:
 
 
 # mark() comes first: the panels import it
-from . import (image_to_model, inspector, integrations, jobs_panel, menu, modals,  # noqa: E402
-               outliner, render_panel, shortcuts, viewport_panel)
+from . import (image_to_model, inspector, integrations, jobs_panel, latent_panel,  # noqa: E402
+               menu, modals, outliner, render_panel, shortcuts, viewport_panel)
 
 LEFT_WIDTH = 250
 RIGHT_WIDTH = 360
@@ -58,6 +58,9 @@ def draw_all(state, app) -> None:
                 imgui.end_tab_item()
             if tab("Dataset"):
                 integrations.draw_dataset(state, app)
+                imgui.end_tab_item()
+            if tab("Latent"):
+                latent_panel.draw(state, app)
                 imgui.end_tab_item()
             imgui.end_tab_bar()
         app.select_tab = None

@@ -98,7 +98,10 @@ def traversal_figure(vae, images: np.ndarray, path, labels=None, values=TRAVERSE
             draw.text((x0 + w // 2 - 10, top + d * h + 2), f"{values[c]:+.1f}", fill=(90, 90, 90))
     if scale != 1:
         canvas = canvas.resize((width * scale, height * scale), Image.NEAREST)
-    canvas.save(path)
+    # 256 colours: decoded images are noisy and a full-colour PNG of one grid is ~1.7 MB; the
+    # palette keeps every shape and hue readable at ~0.45 MB (the figures live in git)
+    canvas.quantize(256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE).save(
+        path, optimize=True)
 
 
 def heatmap(normvar, path, title: str = "", factor_names=FACTOR_NAMES) -> None:
