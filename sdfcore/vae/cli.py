@@ -47,6 +47,9 @@ def register(sub) -> None:
     s.add_argument("--record", metavar="DIR",
                    help="also copy the run's config, scores and curves into DIR (docs/vae/results)")
     s.add_argument("--name", help="with --record: the entry's name (default: the run folder's)")
+    s.add_argument("--ship", nargs="?", const="", metavar="PATH",
+                   help="also write the run's model with its latents' labels as the shipped "
+                        "model (default sdfcore/vae/weights/factorvae.safetensors)")
     s.set_defaults(func=_score)
 
     r = vsub.add_parser("traverse", help="latent traversal figure (each latent -2 .. +2)")
@@ -130,6 +133,12 @@ def _score(args) -> int:
         path = record(args.run, args.record, name=args.name, cache_dir=args.cache,
                       command="sdfnet vae score " + " ".join(sys.argv[3:]))
         print(f"recorded {path}", file=sys.stderr)
+    if args.ship is not None:
+        if not args.run:
+            print("sdfnet vae score: --ship needs a run folder", file=sys.stderr)
+            return 2
+        from .score import ship
+        print(f"shipped {ship(args.run, args.ship or None)}", file=sys.stderr)
     if args.json:
         print(json.dumps(res, indent=1))
         return 0

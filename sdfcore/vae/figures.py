@@ -28,6 +28,7 @@ def plot_curves(runs: dict, path, smooth: int = 10) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(10, 7))
     panels = (("recon", "reconstruction (nats / image)"), ("kl", "KL (nats)"),
               ("tc", "TC estimate (discriminator)"), ("disc_acc", "discriminator accuracy"))
+    colour = {name: f"C{i % 10}" for i, name in enumerate(runs)}   # one per run in every panel
     for ax, (key, title) in zip(axes.flat, panels):
         for name, c in runs.items():
             if not c.get(key) or (key in ("tc", "disc_acc") and not any(c[key])):
@@ -35,7 +36,7 @@ def plot_curves(runs: dict, path, smooth: int = 10) -> None:
             y = np.asarray(c[key], float)
             if len(y) > smooth:
                 y = np.convolve(y, np.ones(smooth) / smooth, mode="valid")
-            ax.plot(np.asarray(c["step"])[-len(y):], y, label=name, lw=1.2)
+            ax.plot(np.asarray(c["step"])[-len(y):], y, label=name, lw=1.2, color=colour[name])
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("step")
         ax.grid(alpha=0.3)

@@ -161,3 +161,24 @@ def example_indices(data, count: int = 4) -> np.ndarray:
     pick = np.array([[0, 1, 2, 1, 3], [1, 4, 5, 4, 11], [2, 7, 3, 2, 7], [3, 2, 6, 3, 2]])
     pick = np.minimum(pick[:count], np.array(grid.shape) - 1)
     return grid.index(pick)
+
+
+def ship(run, path=None) -> Path:
+    """Write a scored run's VAE as the shipped model (default sdfcore/vae/weights/), with the
+    factor each latent follows (``labels``), its scores and its training command as metadata:
+    the editor's Latent tab and `sdfnet vae score|traverse` without a RUN use it."""
+    from .runs import DEFAULT_WEIGHTS, load_vae, save_vae
+    run = Path(run)
+    scores_path = run / "scores.json"
+    if not scores_path.exists():
+        raise FileNotFoundError(f"{run} has no scores.json: run `sdfnet vae score {run}` first")
+    scores = json.loads(scores_path.read_text())
+    vae, meta = load_vae(run)
+    path = Path(path or DEFAULT_WEIGHTS)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_vae(vae, path, {
+        "train_config": meta.get("train_config", {}), "step": meta.get("step", 0),
+        "variant": meta.get("variant", {}), "labels": scores["labels"], "source_run": run.name,
+        "scores": {k: scores.get(k) for k in ("factorvae", "mig", "recon_mse", "disc_acc_final")},
+        "train_command": train_command(meta.get("train_config", {}), run)})
+    return path
