@@ -26,3 +26,13 @@ def _gl_errors_checked(request):
         ctx = request.getfixturevalue("gl_ctx")
         err = ctx.error
         assert err == "GL_NO_ERROR", f"GL error after test: {err}"
+
+
+@pytest.fixture
+def one_thread():
+    """One torch thread: a step budget's result does not depend on the load, but its wall time
+    does, and two threads on a shared two-core machine wait on each other (47 s against 6 s
+    measured for the same 90 steps under load 4)."""
+    from sdfcore.mesh.field import torch_threads
+    with torch_threads(1):
+        yield

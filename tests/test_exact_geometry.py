@@ -42,10 +42,9 @@ IDS = [f"{p.index}-{p.name}" for p in prims.PRIMITIVES]
 
 @pytest.fixture(scope="module", autouse=True)
 def _one_torch_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+    from sdfcore.mesh.field import torch_threads
+    with torch_threads(1):
+        yield
 
 
 def dims_of(index: int, **slots) -> list[float]:

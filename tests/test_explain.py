@@ -187,3 +187,12 @@ def test_no_weights_still_explains_by_rendering(renderer, tmp_path):
                                 weights=tmp_path / "missing.safetensors")
     assert info["timings"].get("cnn") is not None          # tried, found nothing, went on
     assert len(scene.shapes) == 1 and info["silhouette_iou"] > 0.9
+
+
+def test_batched_quaternions_are_the_generators_bit_for_bit():
+    """packed.quaternion_matrices is the batch form of sampling.quaternion_matrix (kept as its
+    own per-quaternion formula: the generator calls it per shape, 7x faster than a batch of one)."""
+    from sdfcore.dataset.sampling import quaternion_matrix
+    from sdfcore.learn.explain.packed import quaternion_matrices
+    q = np.random.default_rng(3).normal(size=(2000, 4))
+    assert (quaternion_matrices(q) == np.array([quaternion_matrix(x) for x in q])).all()

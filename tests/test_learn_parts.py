@@ -75,17 +75,6 @@ def test_centroid_targets_lie_in_the_generator_cube_and_round_trip():
     assert far > 100          # origins of cones and pyramids are often far from the middle
 
 
-@pytest.fixture
-def one_thread():
-    """One torch thread: a step budget's result does not depend on the load, but its wall time
-    does, and two threads on a shared two-core machine wait on each other (47 s against 6 s
-    measured for the same 90 steps under load 4)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 @pytest.fixture(scope="module")
 def small_set(gl_ctx):
     from sdfcore.dataset import DatasetOptions

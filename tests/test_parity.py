@@ -27,10 +27,9 @@ IDS = [f"{p.index}-{p.name}" for p in prims.PRIMITIVES]
 @pytest.fixture(scope="module", autouse=True)
 def _one_torch_thread():
     """Small batches on a shared 2-core machine run 10-40x faster on one thread than on two."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+    from sdfcore.mesh.field import torch_threads
+    with torch_threads(1):
+        yield
 
 
 @pytest.fixture(scope="module")

@@ -41,17 +41,6 @@ def _with(scene, shape):
     return Scene(shapes=[shape], camera=scene.camera, light=scene.light, settings=scene.settings)
 
 
-@pytest.fixture
-def one_thread():
-    """One torch thread: a step budget's result does not depend on the load, but its wall time
-    does, and two threads on a shared two-core machine wait on each other (47 s against 6 s
-    measured for the same 90 steps under load 4)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 CASES = [("sphere", (0.3, 0.2, 0.0), (0.0, 0.0, 0.0), {"a": 1.5}),
          ("box", (0.0, 0.3, 0.2), (20.0, 30.0, 10.0), {"a": 1.2, "b": 0.8, "c": 1.0}),
          ("torus", (0.2, 0.0, 0.0), (60.0, 10.0, 0.0), None)]

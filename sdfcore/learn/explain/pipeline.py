@@ -190,9 +190,7 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
         target = make_target(dec, camera.fov_y, POLISH_RES)
         fine = Scene(camera=camera, light=light, settings=search_settings(
             rep.look == "original", pixel, z0))
-        ev_fine = evaluator(target, fine)
-        ev_fine.renders, ev_fine.seconds = ev.renders, ev.seconds
-        ev = ev_fine
+        ev = evaluator(target, fine)
         keep = protected.get(regions[0].label, set()) if single else set()
         pop = [Candidate([h.copy() for h in c.shapes], c.step) for c in polish_pool(pool, keep)]
         left = sched - clock.now() if finite else 1e12
@@ -206,7 +204,7 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
     rep.object_pixels = target.object_pixels
     best = prune(best, ev, rep)
     rep.stages["prune"] = time.perf_counter() - t0
-    rep.renders, rep.render_seconds, rep.err = ev.renders, ev.seconds, best.err
+    rep.renders, rep.render_seconds, rep.err = clock.done, clock.render_seconds, best.err
     publish(best, force=True)
     return _final_scene(best.shapes, camera, light, hsv), rep
 

@@ -43,7 +43,8 @@ class Clock:
     def __init__(self, seconds: float, renders: int | None = None, stop=None):
         self.seconds, self.renders, self.stop = seconds, renders, stop
         self.t0 = time.perf_counter()
-        self.done = 0                   # renders so far
+        self.done = 0                   # renders so far, by every evaluator on this clock
+        self.render_seconds = 0.0       # wall time spent rendering and scoring them
 
     def now(self) -> float:
         if self.renders:
@@ -78,8 +79,6 @@ class Evaluator:
         self.key = SlotProgramKey(tuple(sorted(types)), (0, 1, 2), max(1, slots), blocks=4)
         self.clock, self.cancel = clock, cancel
         self.on_batch = None            # called after every batch (progress)
-        self.renders = 0
-        self.seconds = 0.0
 
     def left(self) -> float:
         return self.clock.left()
@@ -105,11 +104,10 @@ class Evaluator:
             err = errors(self.target, colour, ids, region_of, focus)
             for c, e in zip(part, err):
                 c.err = float(e)
-            self.renders += len(part)
             self.clock.done += len(part)
             if self.on_batch is not None:
                 self.on_batch()
-        self.seconds += time.perf_counter() - t0
+        self.clock.render_seconds += time.perf_counter() - t0
 
 
     def label_map(self, cand: Candidate) -> np.ndarray:
@@ -121,7 +119,6 @@ class Evaluator:
         batch = pack_batch([cand], self.base, rgb, renderer, self.key, self.target.res)
         _, ids = next(render_packed(iter([batch]), self.target.window))
         region_of = np.array([[0] + [h.region for h in cand.shapes]], np.int64)
-        self.renders += 1
         self.clock.done += 1
         return rendered_labels(ids, region_of)[0]
 
