@@ -184,13 +184,10 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
         pool = split_residuals(pool, ev, target, types, rng, z0, z_range, search_sched, rep,
                                priors, publish)
         rep.stages["split"] = time.perf_counter() - t0
-    if searching:
         # polish the two best signatures' best two at the finer resolution; the simpler wins
         # a near tie (a sphere and a capsule of no length draw the same pixels)
         target = make_target(dec, camera.fov_y, POLISH_RES)
-        fine = Scene(camera=camera, light=light, settings=search_settings(
-            rep.look == "original", pixel, z0))
-        ev = evaluator(target, fine)
+        ev = evaluator(target, base)
         keep = protected.get(regions[0].label, set()) if single else set()
         pop = [Candidate([h.copy() for h in c.shapes], c.step) for c in polish_pool(pool, keep)]
         left = sched - clock.now() if finite else 1e12
