@@ -146,6 +146,36 @@ def euler_from_matrix(r: np.ndarray) -> tuple[float, float, float]:
     return tuple(round(math.degrees(a), 6) + 0.0 for a in (x, y, z))
 
 
+def euler_near(r: np.ndarray, reference) -> tuple[float, float, float]:
+    """The Euler angles of `r` closest to `reference` (the shape's angles before a gizmo step).
+
+    Z-X-Y angles are not unique: (x, y, z) and (180 - x, y + 180, z + 180) are one rotation,
+    every angle may take whole turns, and at x = +-90 only y and z together are fixed.
+    ``euler_from_matrix`` picks x in [-90, 90], so a pure X turn past 90 degrees came back
+    as (57.3, 180, 180); the user's (122.7, 0, 0) is kept by taking the candidate nearest
+    the angles they had."""
+    r = np.asarray(r, float)[:3, :3]
+    ref = np.asarray(reference, float)
+    x, y, z = euler_from_matrix(r)
+    candidates = [(x, y, z), (180.0 - x, y + 180.0, z + 180.0)]
+    # gimbal lock (or near it): keep the user's z and solve y for each x
+    for xx in (x, 180.0 - x):
+        rest = r @ euler_matrix((0.0, 0.0, ref[2])).T @ euler_matrix((xx, 0.0, 0.0)).T
+        candidates.append((xx, math.degrees(math.atan2(rest[0, 2], rest[2, 2])), float(ref[2])))
+    best, best_d = None, math.inf
+    for c in candidates:
+        c = np.asarray(c, float)
+        c = c + 360.0 * np.round((ref - c) / 360.0)          # whole turns toward the reference
+        if np.abs(euler_matrix(tuple(c)) - r).max() > 1e-4:   # not this rotation
+            continue
+        d = float(np.abs(c - ref).sum())
+        if d < best_d:
+            best, best_d = c, d
+    if best is None:
+        return x, y, z
+    return tuple(round(float(a), 6) + 0.0 for a in best)
+
+
 def to_gizmo(m: np.ndarray) -> list[float]:
     """A world-space 4x4 as ImGuizmo's column-major 16 floats, in the mirrored world."""
     return list((MIRROR @ m @ MIRROR).T.ravel())

@@ -15,7 +15,7 @@ from typing import Optional
 from sdfcore import primitives as prims
 from sdfcore.scene import Camera, Op, Scene, SceneError, Shape
 
-from . import files
+from . import files, values
 from .commands import (AddShapes, Command, DeleteShapes, EditSettings, EditShape, History,
                        MoveShape)
 from .jobs import JobRunner
@@ -72,6 +72,9 @@ class EditorState:
             self.status = f"{cmd.label}: {e}"
             return
         self.revision += 1
+        # the status line tells what the newest action did: "undo edit dims" must not stay
+        # through an Add, a Dup and a Del
+        self.status = cmd.label
 
     def undo(self) -> None:
         self.end_preview()
@@ -145,6 +148,11 @@ class EditorState:
         after = before.copy(**changes)
         if after == before:
             return
+        problem = values.shape_problem(after)
+        if problem:
+            # the file's rule: what the inspector keeps, Save and autosave can write
+            self.status = f"not applied: {problem}"
+            return
         self.push(EditShape(i, after, key=key or ",".join(sorted(changes)),
                             label=f"edit {','.join(sorted(changes))}"), continuous)
 
@@ -165,6 +173,10 @@ class EditorState:
     def edit_settings(self, field_name: str, key: str = "", continuous: bool = False, **changes) -> None:
         before = getattr(self.scene, field_name)
         after = replace(before, **changes)
+        problem = values.settings_problem(field_name, after)
+        if problem:
+            self.status = f"not applied: {problem}"
+            return
         if after != before:
             self.push(EditSettings(field_name, after, key=key or ",".join(sorted(changes))), continuous)
 

@@ -8,6 +8,7 @@ from imgui_bundle import imgui
 from sdfcore import primitives as prims
 from sdfcore.scene import OP_NAMES, Op
 
+from ..values import short, short_all
 from . import mark
 
 KIND_WARNINGS = {
@@ -51,11 +52,14 @@ def draw(state, app) -> None:
 
     imgui.separator_text("Transform")
     changed, pos = imgui.drag_float3("position", list(s.position), 0.02, -1000.0, 1000.0, "%.3f")
+    mark(app, "inspector.position")
     if changed:
-        state.edit_shape(i, key="position", continuous=_continuous(), position=tuple(pos))
+        state.edit_shape(i, key="position", continuous=_continuous(), position=short_all(pos))
     changed, rot = imgui.drag_float3("rotation", list(s.rotation), 0.5, -360.0, 360.0, "%.1f deg")
+    mark(app, "inspector.rotation")
     if changed:
-        state.edit_shape(i, key="rotation", continuous=_continuous(), rotation=tuple(rot))
+        # the user's own angles are kept (never re-derived from a matrix here)
+        state.edit_shape(i, key="rotation", continuous=_continuous(), rotation=short_all(rot))
     if imgui.is_item_hovered():
         imgui.set_tooltip("Euler degrees, applied Z then X then Y (as Unity)")
 
@@ -67,7 +71,9 @@ def draw(state, app) -> None:
         changed, v = imgui.slider_float(f"{slot.label} ({slot.key})", value, lo, hi, "%.3f")
         mark(app, f"inspector.dim.{slot.key}")
         if changed:
-            state.set_dim(i, slot.index, min(max(v, slot.lo), slot.hi), continuous=_continuous())
+            # in range as the file requires; nan passes min/max and is refused by edit_shape
+            state.set_dim(i, slot.index, min(max(short(v), slot.lo), slot.hi),
+                          continuous=_continuous())
         if imgui.is_item_hovered():
             rng = f"valid [{slot.lo:g}, {slot.hi:g}]"
             if slot.gen:
@@ -81,8 +87,10 @@ def draw(state, app) -> None:
     if changed:
         state.edit_shape(i, key="op", op=ops[k])
     changed, blend = imgui.slider_float("blend", s.blend, 0.0, 1.0, "%.3f")
+    mark(app, "inspector.blend")
     if changed:
-        state.edit_shape(i, key="blend", continuous=_continuous(), blend=min(max(blend, 0.0), 1.0))
+        state.edit_shape(i, key="blend", continuous=_continuous(),
+                         blend=min(max(short(blend), 0.0), 1.0))
     if imgui.is_item_hovered():
         imgui.set_tooltip("Smooth blend of distance and colour with everything before this shape")
 
@@ -90,11 +98,11 @@ def draw(state, app) -> None:
     changed, rgb = imgui.color_edit3("colour", list(s.rgb))
     if changed:
         hsv = colorsys.rgb_to_hsv(*[min(max(c, 0.0), 1.0) for c in rgb])
-        state.edit_shape(i, key="colour", continuous=_continuous(), hsv=tuple(hsv))
+        state.edit_shape(i, key="colour", continuous=_continuous(), hsv=short_all(hsv))
     changed, hsv = imgui.slider_float3("h s v", list(s.hsv), 0.0, 1.0, "%.3f")
     if changed:
         state.edit_shape(i, key="colour", continuous=_continuous(),
-                         hsv=tuple(min(max(c, 0.0), 1.0) for c in hsv))
+                         hsv=tuple(min(max(short(c), 0.0), 1.0) for c in hsv))
     changed, vis = imgui.checkbox("visible", s.visible)
     if changed:
         state.toggle_visible(i)

@@ -5,6 +5,8 @@ import math
 
 from imgui_bundle import imgui
 
+from ..values import camera_problem, short, short_all
+
 
 def draw(state, app) -> None:
     st, light = state.scene.settings, state.scene.light
@@ -15,10 +17,10 @@ def draw(state, app) -> None:
     changed, v = imgui.slider_float("hit epsilon", st.hit_epsilon, 1e-5, 0.05, "%.5f",
                                     imgui.SliderFlags_.logarithmic)
     if changed:
-        state.edit_settings("settings", continuous=active(), hit_epsilon=float(v))
+        state.edit_settings("settings", continuous=active(), hit_epsilon=short(v))
     changed, v = imgui.slider_float("max distance", st.max_distance, 10.0, 2000.0, "%.0f")
     if changed:
-        state.edit_settings("settings", continuous=active(), max_distance=float(v))
+        state.edit_settings("settings", continuous=active(), max_distance=short(v))
     changed, v = imgui.checkbox("soft shadows", st.shadows)
     if changed:
         state.edit_settings("settings", shadows=v)
@@ -44,25 +46,30 @@ def draw(state, app) -> None:
                             direction=tuple(round(c, 6) for c in direction))
     changed, v = imgui.slider_float("ambient", light.ambient, 0.0, 1.0)
     if changed:
-        state.edit_settings("light", continuous=active(), ambient=float(v))
+        state.edit_settings("light", continuous=active(), ambient=short(v))
     changed, v = imgui.color_edit3("light colour", list(light.colour))
     if changed:
-        state.edit_settings("light", continuous=active(), colour=tuple(v))
+        state.edit_settings("light", continuous=active(), colour=short_all(v))
 
     imgui.separator_text("Background")
     changed, v = imgui.color_edit3("sky bottom", list(st.sky_bottom))
     if changed:
-        state.edit_settings("settings", continuous=active(), sky_bottom=tuple(v))
+        state.edit_settings("settings", continuous=active(), sky_bottom=short_all(v))
     changed, v = imgui.color_edit3("sky top", list(st.sky_top))
     if changed:
-        state.edit_settings("settings", continuous=active(), sky_top=tuple(v))
+        state.edit_settings("settings", continuous=active(), sky_top=short_all(v))
 
     imgui.separator_text("Camera")
     cam = state.view.camera
     changed, fov = imgui.slider_float("field of view", cam.fov_y, 10.0, 120.0, "%.1f deg")
     if changed:
         from ..camera import copy_camera
-        state.view.camera = copy_camera(cam, fov_y=float(fov))
+        view = copy_camera(cam, fov_y=short(fov))
+        problem = camera_problem(view)      # typed nan or 500: the CSV's camera rule
+        if problem:
+            state.status = f"not applied: {problem}"
+        else:
+            state.view.camera = view
     if imgui.button("Store view as the scene camera"):
         from ..camera import copy_camera
         state.edit_settings("camera", position=cam.position, target=cam.target, fov_y=cam.fov_y)

@@ -120,9 +120,11 @@ def _gizmo(state, app, x, y, w, h) -> None:
         nav.gizmo_drags += 1
     if changed:
         m = cam_math.from_gizmo(model.values)
-        changes = {"position": tuple(float(v) for v in m[:3, 3])}
+        from ..values import short_all
+        changes = {"position": short_all(m[:3, 3])}           # ImGuizmo's floats are float32
         if op == gz.OPERATION.rotate:
-            changes = {"rotation": cam_math.euler_from_matrix(m[:3, :3])}
+            # nearest the angles the shape had: a turn past 90 degrees must not flip them
+            changes = {"rotation": cam_math.euler_near(m[:3, :3], s.rotation)}
         state.edit_shape(state.selection, key="gizmo", continuous=True, **changes)
         state.view.interacting_until = time.monotonic() + 0.2
 
