@@ -59,28 +59,35 @@ def register(sub) -> None:
 
 
 def _apply_options(scene, args):
+    """The command line's camera, light and settings over the CSV's, then every value checked
+    by the one rule the CSV and the editor use (Scene.validate): a NaN, a zero light, a field
+    of view of 0 or a camera on its target are refused with their name, not rendered."""
     from .scene import Camera
     cam = scene.camera
-    if args.camera or args.target or args.fov:
-        scene.camera = Camera(position=args.camera or cam.position, target=args.target or cam.target,
-                              fov_y=args.fov or cam.fov_y)
-    if args.light:
+    if args.camera is not None or args.target is not None or args.fov is not None:
+        scene.camera = Camera(position=args.camera if args.camera is not None else cam.position,
+                              target=args.target if args.target is not None else cam.target,
+                              fov_y=args.fov if args.fov is not None else cam.fov_y)
+    if args.light is not None:
         scene.light.direction = args.light
     st = scene.settings
     st.shadows = not args.no_shadows
     st.ambient_occlusion = not args.no_ao
     st.original_look = args.original_look
-    if args.steps:
+    if args.steps is not None:
         st.max_steps = args.steps
-    if args.epsilon:
+    if args.epsilon is not None:
         st.hit_epsilon = args.epsilon
-    return scene
+    return scene.validate()
+
+
+EXTRA_SUFFIXES = {"depth": (".npy", ".png"), "mask": (".png", ".npy")}
 
 
 def _write_extra(path: str, array, kind: str) -> None:
     import numpy as np
     from .io_utils import atomic_path
-    if path.endswith(".npy"):
+    if path.lower().endswith(".npy"):
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as f:
                 np.save(f, array)
@@ -94,33 +101,66 @@ def _write_extra(path: str, array, kind: str) -> None:
         img.save(tmp, format="PNG")
 
 
-def cmd_render(args) -> int:
-    from . import csvio
-    from .render import default_renderer
+def _check_outputs(args) -> str | None:
+    """Every output path checked before any work (issue 13 items 12, 16); the colour's format."""
+    from .outputs import check_folder, check_output, image_format
     from .scene import SceneError
-    w, h = args.size
     if args.all:
-        scenes = csvio.read_scenes(args.scene, legacy_subtract=args.legacy_subtract)
-        out = Path(args.output)
-        out.mkdir(parents=True, exist_ok=True)
-        jobs = [(out / (Path(name).stem + ".png"), sc) for name, sc in scenes.items()]
-    else:
-        sc = csvio.read_scene(args.scene, args.image, legacy_subtract=args.legacy_subtract)
-        jobs = [(Path(args.output), sc)]
-        if args.output.endswith("/") or Path(args.output).is_dir():
-            raise SceneError(f"{args.output} is a folder; give a PNG path (or use --all)")
-    renderer = default_renderer()
+        if args.depth or args.mask:
+            raise SceneError("--depth and --mask name one file; they cannot go with --all")
+        check_folder(args.output, "output")
+        return "PNG"
+    for opt in ("depth", "mask"):
+        if getattr(args, opt):
+            check_output(getattr(args, opt), f"--{opt}", EXTRA_SUFFIXES[opt])
+    paths = [p for p in (args.output, args.depth, args.mask) if p]
+    if len({str(Path(p).resolve()) for p in paths}) < len(paths):
+        raise SceneError("-o, --depth and --mask must name different files")
+    return image_format(args.output, "-o")
+
+
+def _jobs(args):
+    """(output path, scene) pairs, lazily: --all streams the file, so a big CSV is never held
+    whole (issue 13 item 2); names and every row are checked before the first render."""
+    from . import csvio
+    from .deferred_codegen import check_render_size
+    from .outputs import image_outputs
+    if not args.all:
+        scene = csvio.read_scene(args.scene, args.image, legacy_subtract=args.legacy_subtract)
+        check_render_size(scene)
+        return [scene.name], iter([(Path(args.output), scene)])
+    counts = csvio.scan(args.scene, legacy_subtract=args.legacy_subtract)
+    for name, rows in counts.items():
+        check_render_size(None, rows, name)
+    paths = image_outputs(counts, args.output)
+    streamed = csvio.iter_scenes(args.scene, counts, legacy_subtract=args.legacy_subtract)
+    return list(counts), ((paths[name], scene) for name, scene in streamed)
+
+
+def cmd_render(args) -> int:
+    from .deferred_codegen import check_render_size
+    from .io_utils import save_png
+    from .render import default_renderer
+    w, h = args.size
+    fmt = _check_outputs(args)
+    names, jobs = _jobs(args)
+    renderer = None
     for path, scene in jobs:
-        res = renderer.render(_apply_options(scene, args), w, h)
-        res.save(str(path))
-        if args.depth and not args.all:
+        scene = _apply_options(scene, args)
+        check_render_size(scene)
+        renderer = renderer or default_renderer()
+        res = renderer.render(scene, w, h)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        save_png(path, res.colour, fmt)
+        if args.depth:
             _write_extra(args.depth, res.depth, "depth")
-        if args.mask and not args.all:
+        if args.mask:
             _write_extra(args.mask, res.shape_id, "mask")
-    if renderer.error:
+    if renderer is not None and renderer.error:
         print(f"warning: shader error, showing the last good program:\n{renderer.error}", file=sys.stderr)
-    where = jobs[0][0] if len(jobs) == 1 else Path(args.output)
-    print(f"rendered {len(jobs)} image(s) at {w}x{h} -> {where.resolve()}")
+    where = Path(args.output)
+    tree = " (the CSV's folders kept)" if args.all and any("/" in n for n in names) else ""
+    print(f"rendered {len(names)} image(s) at {w}x{h} -> {where.resolve()}{tree}")
     return 0
 
 

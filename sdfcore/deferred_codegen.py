@@ -362,3 +362,41 @@ def tile_vertices(grid: np.ndarray, width: int, height: int) -> np.ndarray:
     y0, y1 = r * TILE / height * 2 - 1, np.minimum((r + 1) * TILE / height, 1.0) * 2 - 1
     quads = np.stack([x0, y0, x1, y0, x0, y1, x0, y1, x1, y0, x1, y1], axis=1)
     return quads.astype(np.float32).reshape(-1)
+
+
+# The largest scenes the two pipelines take (issue 13 item 3), measured on llvmpipe (the 2-core
+# VM, docs/status.md "Measured limits"): the deferred path's records live in one 64 KiB uniform
+# block (448 x 144 bytes); the single-pass shader unrolls one call per shape, and its compile
+# time grows faster than the shape count (see SINGLE_PASS_MAX_SHAPES's measurement), and past 455
+# shapes its uniform block no longer links at all. Refusing at once with the number beats a
+# compile that runs for minutes and then fails in the linker.
+SINGLE_PASS_MAX_SHAPES = 128
+
+
+def render_size_error(n_visible: int, deferred: bool) -> str | None:
+    """Why a scene of `n_visible` shapes cannot be drawn (None when it can); `deferred`: every
+    visible shape a bounded hard union (the one-draw-per-shape path)."""
+    if deferred and n_visible <= DEFERRED_MAX_SHAPES:
+        return None
+    if not deferred and n_visible <= SINGLE_PASS_MAX_SHAPES:
+        return None
+    return (f"{n_visible} visible shapes: the renderer draws at most {DEFERRED_MAX_SHAPES} "
+            f"when all are hard unions of bounded shapes, {SINGLE_PASS_MAX_SHAPES} otherwise "
+            "(smooth blends, intersections, subtractions, unbounded shapes)")
+
+
+def check_render_size(scene: Scene | None, rows: int | None = None, name: str = "") -> None:
+    """SceneError when `scene` (or an image of `rows` rows, before its shapes are built) is
+    beyond what the renderer draws; the same check for the CLI, the dataset and the editor."""
+    from .scene import SceneError
+    if scene is None:
+        if rows is not None and rows > DEFERRED_MAX_SHAPES:
+            raise SceneError(f"image '{name}' has {rows} rows; the renderer draws at most "
+                             f"{DEFERRED_MAX_SHAPES} shapes")
+        return
+    shapes = scene.visible_shapes()
+    deferred = all(s.op == Op.UNION and s.blend == 0 and math.isfinite(s.bounding_sphere()[1])
+                   for s in shapes)
+    message = render_size_error(len(shapes), deferred)
+    if message:
+        raise SceneError((f"image '{scene.name}': " if scene.name else "") + message)

@@ -46,7 +46,9 @@ def atomic_write_bytes(path, data: bytes) -> None:
         tmp.write_bytes(data)
 
 
-def save_png(path, rgb) -> None:
+def save_png(path, rgb, format: str = "PNG") -> None:
+    """An image array saved whole (`format`: a PIL format name, the one the name's extension
+    says: sdfcore.outputs.image_format)."""
     from PIL import Image
     with atomic_path(path) as tmp:
-        Image.fromarray(rgb).save(tmp, format="PNG")
+        Image.fromarray(rgb).save(tmp, format=format)

@@ -38,12 +38,29 @@ def no_progress(fraction: float, message: str = "") -> None:
     pass
 
 
+# bars whose line is written but not ended: a message printed now would continue that line
+_OPEN_BARS: list["TextProgress"] = []
+
+
+def end_progress_lines() -> None:
+    """End every progress bar's unfinished line, so what is printed next (an error, issue 13
+    item 17) starts on a line of its own."""
+    while _OPEN_BARS:
+        _OPEN_BARS.pop().end_line()
+
+
 class TextProgress:
     """A one-line progress bar for the CLI, throttled to ~10 updates a second."""
 
     def __init__(self, label: str, stream=None, width: int = 30):
         self.label, self.stream, self.width = label, stream or sys.stderr, width
         self._last = 0.0
+
+    def end_line(self) -> None:
+        if self in _OPEN_BARS:
+            _OPEN_BARS.remove(self)
+        self.stream.write("\n")
+        self.stream.flush()
 
     def __call__(self, fraction: float, message: str = "") -> None:
         now = time.monotonic()
@@ -56,4 +73,8 @@ class TextProgress:
         self.stream.write(f"\r{self.label} [{bar}] {fraction * 100:5.1f}% {message[:40]:40s}")
         if fraction >= 1.0:
             self.stream.write("\n")
+            if self in _OPEN_BARS:
+                _OPEN_BARS.remove(self)
+        elif self not in _OPEN_BARS:
+            _OPEN_BARS.append(self)
         self.stream.flush()

@@ -190,8 +190,12 @@ class Scene:
         return hashlib.sha1(";".join(parts).encode()).hexdigest()[:16]
 
     def validate(self) -> "Scene":
+        """Every value the renderer, the mesher and the file format read (see check_value)."""
         for row, s in enumerate(self.shapes):
             validate_shape(s, row)
+        validate_camera(self.camera)
+        validate_light(self.light)
+        validate_settings(self.settings)
         return self
 
     def world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -199,6 +203,84 @@ class Scene:
         if not boxes:
             raise SceneError("the scene has no visible shapes")
         return np.min([b[0] for b in boxes], 0), np.max([b[1] for b in boxes], 0)
+
+
+# One rule for every way a value arrives (CSV, command line, editor): finite, and inside the
+# stated world. Why a world size at all: the GPU holds positions as float32, so past ~1e38 they
+# become inf and the renderer's screen rectangles NaN (issue 13 item 7), and far before that a
+# coordinate stops meaning anything (float32 spacing is 0.001 at 1e4, 1 unit at 1e7). The
+# raymarcher sees at most max_distance (1000 by default) from the camera; 1e4 leaves room for
+# cameras pulled far back without admitting values no picture can show.
+WORLD_SIZE = 1e4           # |x|, |y|, |z| of positions, camera points and targets
+ANGLE_LIMIT = 1e5          # degrees: float32 turns 1e5 deg to within 0.01 deg; beyond, noise
+MAX_STEPS = 10_000         # march steps: 225 is the original's; the editor's slider stops at 1024
+FOV_RANGE = (1.0, 179.0)   # degrees, the lower bound included, the upper not
+
+
+def check_value(value, lo: float, hi: float, what: str, row: int | None = None,
+                column: str | None = None, hi_open: bool = False) -> float:
+    """`value` as a float if it is a finite number in [lo, hi] (or [lo, hi) with hi_open), else
+    SceneError naming `what` (and the CSV row / column where given). The editor's fields, the
+    CLI's options and the CSV reader all call this (or the validate_* built on it), so the three
+    never disagree about what a scene may hold."""
+    if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(value):
+        raise SceneError(f"{what} {value!r} is not a finite number", row, column)
+    v = float(value)
+    if not lo <= v <= hi or (hi_open and v >= hi):
+        upper = f"{hi:g})" if hi_open else f"{hi:g}]"
+        shown = value if type(value) in (int, float) else v     # -1 stays -1, not -1.0
+        raise SceneError(f"{what} {shown!r} outside [{lo:g}, {upper}", row, column)
+    return v
+
+
+def _check_vec(values, lo, hi, what, row=None, columns=None) -> None:
+    if len(values) != 3:
+        raise SceneError(f"{what} needs three numbers, got {len(values)}", row)
+    for k, v in enumerate(values):
+        check_value(v, lo, hi, what, row, columns[k] if columns else None)
+
+
+def validate_camera(c: Camera, row: int | None = None) -> None:
+    """Position and target inside the world, apart from each other, a finite non-zero up, a
+    field of view in FOV_RANGE. `row` (a CSV row) names the cam_* columns in the message."""
+    cols = (lambda *names: names if row is not None else None)
+    _check_vec(c.position, -WORLD_SIZE, WORLD_SIZE, "camera position", row,
+               cols("cam_x", "cam_y", "cam_z"))
+    _check_vec(c.target, -WORLD_SIZE, WORLD_SIZE, "camera target", row,
+               cols("cam_tx", "cam_ty", "cam_tz"))
+    _check_vec(c.up, -WORLD_SIZE, WORLD_SIZE, "camera up", row)
+    check_value(c.fov_y, *FOV_RANGE, "field of view", row, "cam_fov" if row is not None else None,
+                hi_open=True)
+    p, t = np.asarray(c.position, float), np.asarray(c.target, float)
+    # relative: float32 cannot tell apart two points closer than ~1e-7 of their size
+    if np.linalg.norm(t - p) <= 1e-6 * max(1.0, np.abs(p).max(), np.abs(t).max()):
+        raise SceneError("camera position equals its target (nothing to look along)", row,
+                         "cam_x" if row is not None else None)
+    if np.linalg.norm(np.asarray(c.up, float)) < 1e-9:
+        raise SceneError("camera up vector is zero", row)
+
+
+def validate_light(light: Light) -> None:
+    """A finite, non-zero direction (it is normalised), colour and ambient in [0, 1]."""
+    _check_vec(light.direction, -WORLD_SIZE, WORLD_SIZE, "light direction")
+    if np.linalg.norm(np.asarray(light.direction, float)) < 1e-9:
+        raise SceneError("light direction is zero; give the way the light travels, e.g. 0.5,-0.707,0.5")
+    _check_vec(light.colour, 0.0, 1.0, "light colour")
+    check_value(light.ambient, 0.0, 1.0, "ambient light")
+
+
+def validate_settings(st: RenderSettings) -> None:
+    """March steps a whole number in [1, MAX_STEPS]; the relative hit epsilon in (0, 1]; the
+    march's reach positive and inside the world's diagonal; sky colours in [0, 1]."""
+    if isinstance(st.max_steps, bool) or not float(check_value(st.max_steps, 1, MAX_STEPS,
+                                                               "march steps")).is_integer():
+        raise SceneError(f"march steps {st.max_steps!r} is not a whole number")
+    check_value(st.hit_epsilon, 0.0, 1.0, "hit epsilon")
+    if st.hit_epsilon <= 0:
+        raise SceneError(f"hit epsilon {st.hit_epsilon:g} must be above 0")
+    check_value(st.max_distance, 1e-3, 4 * WORLD_SIZE, "max distance")
+    _check_vec(st.sky_bottom, 0.0, 1.0, "sky colour (bottom)")
+    _check_vec(st.sky_top, 0.0, 1.0, "sky colour (top)")
 
 
 def validate_shape(s: Shape, row: int | None = None) -> None:
@@ -215,9 +297,9 @@ def validate_shape(s: Shape, row: int | None = None) -> None:
     if not 0.0 <= s.blend <= 1.0:
         raise SceneError(f"blend factor {s.blend} outside [0, 1]", row, "blend")
     for axis, v in zip("xyz", s.position):
-        _finite(v, row, f"pos_{axis}")
+        check_value(v, -WORLD_SIZE, WORLD_SIZE, f"pos_{axis}", row, f"pos_{axis}")
     for axis, v in zip("xyz", s.rotation):
-        _finite(v, row, f"rot_{axis}")
+        check_value(v, -ANGLE_LIMIT, ANGLE_LIMIT, f"rot_{axis}", row, f"rot_{axis}")
     for name, v in zip(("hue", "sat", "val"), s.hsv):
         _finite(v, row, name)
         if not 0.0 <= v <= 1.0:

@@ -19,6 +19,9 @@ PRESETS = ("random", "bottles", "factors")
 LIGHTING = ("original", "soft", "full")
 OPERATIONS = (0, 1, 2)                      # union, intersect, subtract (the usual meaning)
 DEFAULT_CAMERA_DISTANCE = math.sqrt(5 ** 2 + 5 ** 2 + 10 ** 2)   # the original camera (5, 5, -10)
+# images in one dataset: 10 million at the measured few hundred a second is days of rendering
+# and terabytes of PNGs; past it a number is a typo (or a factor grid's product, issue 13 item 14)
+MAX_IMAGES = 10_000_000
 MAX_SHAPES_LIMIT = 32                        # the uniform block holds at most this many shapes
 
 
@@ -143,6 +146,12 @@ class DatasetOptions:
             total = FactorGrid.from_options(self).total
             if self.size > total:
                 bad("size", f"the factors grid holds {total} images; size {self.size} is larger")
+            if self.size > MAX_IMAGES:
+                bad("factor_levels", f"the factors grid holds {total:,} images, above the "
+                    f"{MAX_IMAGES:,} a dataset may have; give --size to take part of it, or "
+                    "fewer levels")
+        if self.size > MAX_IMAGES:
+            bad("size", f"{self.size:,} images is above the {MAX_IMAGES:,} a dataset may have")
         return self
 
 

@@ -83,19 +83,41 @@ def tidy(scene):
     return replace(scene, shapes=shapes)
 
 
+# --refine past an hour is a mistake, not a budget (inf never ended: issue 13 item 14); the
+# editor's "until stopped" is its own mode with a Stop button
+MAX_REFINE_SECONDS = 3600.0
+
+
+def _check_predict_args(args) -> None:
+    """Everything predict can refuse, refused before the image is read (issue 13 items 8, 14,
+    16): the budget, the shape count, the weights file's header, the output path."""
+    from ..outputs import check_output
+    from ..scene import SceneError, check_value
+    check_value(args.refine, 0.0, MAX_REFINE_SECONDS, "--refine (seconds)")
+    if args.max_shapes is not None and args.max_shapes < 1:
+        raise SceneError(f"--max-shapes {args.max_shapes}: keep at least 1 shape")
+    if args.weights is not None:
+        from .model_io import check_weights
+        check_weights(args.weights)
+    check_output(args.output, "-o", (".csv",))
+
+
 def _predict(args) -> int:
     from ..csvio import write_scene
-    from ..jobs import TextProgress
+    from ..jobs import TextProgress, end_progress_lines
     from .image_input import ImageInputError
     from .predict import predict_image
+    _check_predict_args(args)
     try:
         scene, info = predict_image(args.image, refine_seconds=args.refine, method=args.method,
                                     max_shapes=args.max_shapes, progress=TextProgress("predict"),
                                     weights=args.weights)
     except ImageInputError as e:
+        end_progress_lines()
         print(f"sdfnet predict: {e}", file=sys.stderr)
         return 2
     if not scene.shapes:
+        end_progress_lines()
         print(f"sdfnet predict: {info['message']}", file=sys.stderr)
         return 2
     write_scene(args.output, tidy(scene), filename=Path(args.image).name)

@@ -29,9 +29,36 @@ def save_model(model, path, extra: dict | None = None) -> None:
 _CACHE: dict = {}
 
 
+def check_weights(path) -> dict:
+    """The metadata of a weights file, read from its header alone (milliseconds, no torch
+    model): SceneError, before any work, for a file that is missing, empty, truncated, not
+    safetensors or without this project's model config (issue 13 item 8)."""
+    from safetensors import SafetensorError, safe_open
+    from ..scene import SceneError
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError(f"model weights {path} not found" if not path.exists()
+                         else f"model weights {path} is not a file")
+    check_weights(path)
+    try:
+        with safe_open(str(path), "pt") as f:
+            meta = dict(f.metadata() or {})
+            names = list(f.keys())
+        config = json.loads(meta["config"])
+        for key in ("types", "slots", "width", "hidden", "input_size"):
+            config[key]
+    except (SafetensorError, OSError, ValueError, KeyError, TypeError) as e:
+        why = "no model config in its metadata" if isinstance(e, (KeyError, TypeError)) else e
+        raise SceneError(f"model weights {path} are not usable safetensors weights of this "
+                         f"model ({why})") from None
+    if not names:
+        raise SceneError(f"model weights {path} hold no tensors")
+    return meta
+
+
 def load_model(path=None):
     """(model in eval mode, metadata dict); cached per path. Clear error when missing/corrupt."""
-    from safetensors import safe_open
+    from safetensors import SafetensorError, safe_open
     from safetensors.torch import load_file
     from .cnn import ModelConfig, SlotCNN
     path = Path(path or DEFAULT_WEIGHTS)
@@ -40,6 +67,7 @@ def load_model(path=None):
         return _CACHE[key]
     if not path.exists():
         raise FileNotFoundError(f"model weights {path} not found; train with `sdfnet train`")
+    check_weights(path)
     try:
         with safe_open(str(path), "pt") as f:
             meta = dict(f.metadata() or {})
@@ -50,8 +78,10 @@ def load_model(path=None):
                                     extra_convs=cfg.get("extra_convs", 0),
                                     pos_target=cfg.get("pos_target", "origin")))
         model.load_state_dict(load_file(str(path)))
-    except (KeyError, ValueError, RuntimeError, OSError) as e:
-        raise ValueError(f"model weights {path} are unreadable or do not match the model: {e}") from e
+    except (KeyError, ValueError, TypeError, RuntimeError, OSError, SafetensorError) as e:
+        from ..scene import SceneError      # a ValueError: callers that caught that still do
+        raise SceneError(f"model weights {path} are unreadable or do not match the model: "
+                         f"{e}") from None
     model.eval()
     _CACHE[key] = (model, meta)
     return model, meta

@@ -59,17 +59,19 @@ class TrainConfig:
 
 
 def load_config(path) -> TrainConfig:
-    data = json.loads(Path(path).read_text())
+    from ..scene import SceneError
+    from .train_checks import load_config_data
+    data = load_config_data(path)
     known = set(TrainConfig.__dataclass_fields__)
     unknown = set(data) - known
     if unknown:
-        raise ValueError(f"{path}: unknown train config keys {sorted(unknown)}; known {sorted(known)}")
+        raise SceneError(f"{path}: unknown train config keys {sorted(unknown)}; known {sorted(known)}")
     for key in ("operations", "extra_data_seeds", "extra_sets"):
         if key in data:
             data[key] = tuple(data[key])
     for spec in data.get("extra_sets", ()):
         if not isinstance(spec, dict) or "seed" not in spec or "images" not in spec:
-            raise ValueError(f"{path}: every extra_sets entry needs 'seed' and 'images': {spec!r}")
+            raise SceneError(f"{path}: every extra_sets entry needs 'seed' and 'images': {spec!r}")
     return TrainConfig(**data)
 
 
@@ -274,6 +276,9 @@ def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=No
     from ..jobs import check, no_progress
     from .cnn import ModelConfig, SlotCNN
     from .losses import set_loss
+    from ..scene import SceneError
+    from .train_checks import check_config, data_error
+    check_config(cfg)                   # before the run folder is touched
     progress = progress or no_progress
     torch.set_num_threads(max(1, min(cfg.threads, 2)))
     from .model_io import save_model
@@ -286,8 +291,14 @@ def train(cfg: TrainConfig, out_dir, weights_path=None, progress=None, cancel=No
     if cfg.pos_target not in ("origin", "centroid"):
         raise ValueError(f"pos_target must be 'origin' or 'centroid', not {cfg.pos_target!r}")
     progress(0.0, "rendering training data")
-    crops, descs, scenes, seen = _load_or_make_data(
-        cfg, out, lambda f, m: progress(0.2 * f, m), cancel, size=cfg.input_size)
+    import zipfile
+    try:
+        crops, descs, scenes, seen = _load_or_make_data(
+            cfg, out, lambda f, m: progress(0.2 * f, m), cancel, size=cfg.input_size)
+    except SceneError:
+        raise
+    except (zipfile.BadZipFile, EOFError, KeyError, ValueError) as e:
+        raise data_error(out, e) from None
     targets = targets_for(scenes, types, seen, centroid=cfg.pos_target == "centroid")
     n_val = cfg.val_images
     val_idx = np.arange(len(crops) - n_val, len(crops))
