@@ -24,7 +24,7 @@ FINAL_CHECK_S = 0.02           # the silhouette check at the end, at most 256 pi
 def predict_image(image_path_or_array, *, refine_seconds: float = 0.5, method: str = "explain",
                   max_shapes=None, progress=None, cancel=None, stop=None, on_update=None,
                   weights=None, cnn_seeds: bool = True, seed: int = 0, renders=None,
-                  **cnn_options):
+                  part_priors: bool = True, **cnn_options):
     """(Scene, info). `refine_seconds`: the search budget after the proposals (0: proposals
     only; math.inf: until `stop` is set). `stop` (anything with is_set()): finish now with
     the best scene so far; `cancel`: abandon (raises ``jobs.Cancelled``). `on_update(scene)`
@@ -47,7 +47,7 @@ def predict_image(image_path_or_array, *, refine_seconds: float = 0.5, method: s
     return predict_explain(image_path_or_array, refine_seconds=refine_seconds,
                            max_shapes=max_shapes, progress=progress, cancel=cancel, stop=stop,
                            on_update=on_update, weights=weights, cnn_seeds=cnn_seeds, seed=seed,
-                           renders=renders)
+                           renders=renders, part_priors=part_priors)
 
 
 def _read(image_path_or_array):
@@ -90,9 +90,33 @@ def cnn_seed_shapes(rgb, mask, method, dec, weights=None, top: int = 3) -> tuple
     return seeds, priors
 
 
+CNN_PRIOR_WEIGHT = 0.2      # of the multi-slot CNN's top types, mixed into a part's prior
+
+
+def _part_priors(dec) -> dict:
+    from .explain.part_model import region_priors
+    try:
+        return region_priors(dec)
+    except (FileNotFoundError, ValueError):
+        return {}      # no part weights: the CNN's priors (or none) alone
+
+
+def merge_priors(parts: dict, cnn: dict) -> dict:
+    """Per region, the part network's distribution with CNN_PRIOR_WEIGHT of the CNN's top
+    types mixed in (the CNN sees the whole object: context a region's crop lacks)."""
+    out = {k: dict(v) for k, v in cnn.items()}
+    for k, dist in parts.items():
+        extra = cnn.get(k, {})
+        total = sum(extra.values())
+        w = CNN_PRIOR_WEIGHT if total > 0 else 0.0
+        out[k] = {t: (1 - w) * p + w * extra.get(t, 0.0) / max(total, 1e-9)
+                  for t, p in dist.items()}
+    return out
+
+
 def predict_explain(image_path_or_array, *, refine_seconds=2.0, max_shapes=None, progress=None,
                     cancel=None, stop=None, on_update=None, weights=None, cnn_seeds=True,
-                    seed=0, camera=None, light=None, renders=None):
+                    seed=0, camera=None, light=None, renders=None, part_priors=True):
     from ..dataset.sampling import ORIGINAL_LIGHT
     from ..jobs import check, no_progress
     from .explain.decompose import decompose_image
@@ -130,6 +154,10 @@ def predict_explain(image_path_or_array, *, refine_seconds=2.0, max_shapes=None,
         except (FileNotFoundError, ValueError):
             seeds, priors = {}, {}   # no weights: the render-and-compare starts alone work
         timings["cnn"] = time.perf_counter() - t1
+    if part_priors:
+        t1 = time.perf_counter()
+        priors = merge_priors(_part_priors(dec), priors)
+        timings["parts"] = time.perf_counter() - t1
     check(cancel)
     progress(0.15, "explaining the image")
     t2 = time.perf_counter()

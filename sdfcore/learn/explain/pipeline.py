@@ -44,6 +44,8 @@ SPLIT_MIN = 0.04             # of the object: a smaller unexplained piece is lef
 SPLIT_MIN_PIXELS = 12        # tile pixels
 SPLIT_SHARE = 0.5            # of the time left, per split: half fits the piece, half joins
 SPLIT_LABEL = 254            # the piece's temporary region label
+PRIOR_MASS = 0.97            # of a proposer's distribution, the types a region starts from
+MIN_TYPES = 3
 PROTECT_PRIOR = 0.1          # a type the proposer gives this much is searched to the end
 OPS = (int(Op.UNION), int(Op.SUBTRACT), int(Op.INTERSECT))
 
@@ -148,7 +150,7 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
     for r in by_size:
         tx, ty, radius = region_start(dec, r.label, camera, z0)
         prior = (priors or {}).get(r.label, {})
-        pop = starts(r.label, types, radius, tx, ty, z0, rng,
+        pop = starts(r.label, likely_types(types, prior), radius, tx, ty, z0, rng,
                      per_type=_starts_per_type(types, prior, searching))
         for h in seeds.get(r.label, []):
             if len(h.dims) == 0:
@@ -252,6 +254,18 @@ def split_residuals(pool, ev, target, types, rng, z0, z_range, until, rep, prior
             break
     rest = [c for c in pool if c is not best and c.signature != best.signature]
     return [best] + rest
+
+
+def likely_types(types, prior: dict) -> tuple:
+    """The types a region's search starts from: all of them without a full proposer's
+    distribution, else its likeliest ones holding PRIOR_MASS of it (at least MIN_TYPES): a
+    17-way start spends most renders on types the region's crop already rules out."""
+    if len(prior) < len(types):          # no distribution over every type (the CNN's top 3)
+        return tuple(types)
+    ranked = sorted(types, key=lambda t: -prior.get(t, 0.0))
+    mass = np.cumsum([prior.get(t, 0.0) for t in ranked])
+    n = int(np.searchsorted(mass, PRIOR_MASS * mass[-1])) + 1
+    return tuple(ranked[:min(len(ranked), max(MIN_TYPES, n))])
 
 
 def _starts_per_type(types, prior: dict, searching: bool) -> dict:
