@@ -52,6 +52,7 @@ class EditorApp:
         self.rects: dict[str, tuple] = {}        # widget rectangles by name, see panels.mark
         self.select_tab: Optional[str] = None     # a Properties tab to bring to front next frame
         self.predict_image = None     # None: sdfcore's predict_image; tests put a fake core here
+        self.after_frame: list = []   # input events held back until this frame has run
 
     # --- the loop's questions ---------------------------------------------------------------
     def poke(self) -> None:
@@ -101,6 +102,9 @@ class EditorApp:
         self.frame_times.append(time.perf_counter() - now)
         self.frame_count += 1
         self.pending_frames = max(0, self.pending_frames - 1)
+        held, self.after_frame = self.after_frame, []
+        for deliver in held:
+            deliver()
 
     # --- services for panels ----------------------------------------------------------------
     def read_window(self, fbo=None) -> np.ndarray:
@@ -121,9 +125,20 @@ class EditorApp:
 
     def screenshot(self, path: Optional[str] = None) -> None:
         if path is None:
-            path = time.strftime("sdfnet_%Y%m%d_%H%M%S.png")
+            # beside the scene file (the working folder only for an unsaved scene), by its
+            # full path so the status line says where it went
+            path = self.output_folder() / time.strftime("sdfnet_%Y%m%d_%H%M%S.png")
         self.state.screenshot_request = str(path)
         self.poke()
+
+    def output_folder(self) -> Path:
+        """Where files the editor writes go by default: the scene file's folder."""
+        return (self.state.path.parent if self.state.path else Path.cwd()).resolve()
+
+    def output_path(self, text: str) -> Path:
+        """A typed output path in full: a bare or relative name is beside the scene file."""
+        p = Path(text.strip()).expanduser()
+        return p if p.is_absolute() else self.output_folder() / p
 
     def open_file(self, path, image=None) -> None:
         if self.state.open(path, image):

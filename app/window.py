@@ -42,6 +42,11 @@ def _glfw_key_map():
     return m
 
 
+MODIFIERS = {imgui.Key.left_ctrl: imgui.Key.mod_ctrl, imgui.Key.right_ctrl: imgui.Key.mod_ctrl,
+             imgui.Key.left_shift: imgui.Key.mod_shift, imgui.Key.right_shift: imgui.Key.mod_shift,
+             imgui.Key.left_alt: imgui.Key.mod_alt, imgui.Key.right_alt: imgui.Key.mod_alt}
+
+
 class EditorWindow(mglw.WindowConfig):
     """Forwards window events to ImGui's IO; all behaviour lives in EditorApp and the panels."""
     gl_version = (3, 3)
@@ -56,18 +61,33 @@ class EditorWindow(mglw.WindowConfig):
         self.app = app
         self.io = imgui.get_io()
         self.keys = _glfw_key_map() if self.wnd.name == "glfw" else {}
+        self._pressed_in_frame = -1      # frame count when a non-modifier key last went down
 
     def on_key_event(self, key, action, modifiers):
         k = self.keys.get(key)
         if k is None:
             return
+        if self.app.after_frame:         # a held-back release: what follows keeps its order
+            self.app.after_frame.append(lambda: self.on_key_event(key, action, modifiers))
+            return
         down = action != self.wnd.keys.ACTION_RELEASE
+        mod = MODIFIERS.get(k)
+        if mod is None and down:
+            self._pressed_in_frame = self.app.frame_count
+        elif mod is not None and not down and self._pressed_in_frame == self.app.frame_count:
+            # A chord typed quickly (or while the loop slept) arrives in one batch: Ctrl down
+            # in one frame, then S down and Ctrl up together. ImGui's input queue applies a
+            # key and another key's release in the same frame, so S was seen without Ctrl and
+            # Ctrl+S / Ctrl+Z were lost. The release waits until the frame that sees S ran.
+            self.app.after_frame.append(lambda: self._key(k, mod, False))
+            return
+        self._key(k, mod, down)
+        self.app.poke()
+
+    def _key(self, k, mod, down) -> None:
         self.io.add_key_event(k, down)
-        for pair, mod in (((imgui.Key.left_ctrl, imgui.Key.right_ctrl), imgui.Key.mod_ctrl),
-                          ((imgui.Key.left_shift, imgui.Key.right_shift), imgui.Key.mod_shift),
-                          ((imgui.Key.left_alt, imgui.Key.right_alt), imgui.Key.mod_alt)):
-            if k in pair:
-                self.io.add_key_event(mod, down)
+        if mod is not None:
+            self.io.add_key_event(mod, down)
         self.app.poke()
 
     def on_mouse_position_event(self, x, y, dx, dy):
@@ -94,6 +114,9 @@ class EditorWindow(mglw.WindowConfig):
         self.app.poke()
 
     def on_unicode_char_entered(self, char):
+        if self.app.after_frame:         # typed after a held-back Ctrl release: after it
+            self.app.after_frame.append(lambda: self.on_unicode_char_entered(char))
+            return
         self.io.add_input_character(ord(char))
         self.app.poke()
 

@@ -122,10 +122,11 @@ def scenario_restore_drop_f12_quit_guard(app, out):
     yield from click(io, centre(app, "modal.restore"))
     r["restored_position"] = list(st.scene.shapes[0].position)
     r["dirty_after_restore"] = st.dirty
-    # F12 saves a screenshot of the window into the working folder
+    # F12 saves a screenshot of the window beside the scene file the recovery belongs to
     yield from key(io, imgui.Key.f12)
     yield from frames(2)
-    r["screenshots"] = [p.name for p in Path(out).glob("sdfnet_*.png")]
+    r["screenshots"] = [str(p) for p in st.path.parent.glob("sdfnet_*.png")]
+    r["in_working_folder"] = [p.name for p in Path(out).glob("sdfnet_*.png")]
     # dropping a CSV on the window opens it (after the unsaved-changes question)
     app.drop_files([str(ROOT / "examples" / "csg_union.csv")])
     yield from frames(3)
@@ -145,8 +146,11 @@ def scenario_restore_drop_f12_quit_guard(app, out):
 
 
 def test_crash_recovery_drop_screenshot_and_quit_guard(display, tmp_path):
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    shutil.copy(ROOT / "examples" / "bottle.csv", scenes / "bottle.csv")
     r, out = run_scenario("scenario_crash_after_autosave", display, tmp_path,
-                          scene=ROOT / "examples" / "bottle.csv", module=THIS)
+                          scene=scenes / "bottle.csv", module=THIS)
     assert r["recovery_written"]
     # the next start, same state folder
     state = out / "state"
@@ -154,7 +158,8 @@ def test_crash_recovery_drop_screenshot_and_quit_guard(display, tmp_path):
     r, out2 = run_scenario("scenario_restore_drop_f12_quit_guard", display, tmp_path,
                            scene=None, state_from=tmp_path / "state_copy", module=THIS)
     assert r["offer"] and r["restored_position"] == [3.0, 0.5, -1.0] and r["dirty_after_restore"]
-    assert len(r["screenshots"]) == 1
+    assert len(r["screenshots"]) == 1 and Path(r["screenshots"][0]).parent == scenes
+    assert r["in_working_folder"] == []
     assert r["guard_before_drop"] and r["after_drop"] == ["csg_union.csv", 2]
     assert r["still_open"] and r["guard_on_close"]
     assert "loop_did_not_end" not in r

@@ -78,10 +78,17 @@ class Dialog:
 def _dialogs(app):
     if not hasattr(app, "feature_dialogs"):
         app.feature_dialogs = {
-            "render": Dialog(width=1920, height=1080, views=1, path=str(Path.cwd() / "render.png")),
-            "mesh": Dialog(path=str(Path.cwd() / "scene.obj"), resolution=0, voxel=0.0, triangles=0,
+            "render": Dialog(width=1920, height=1080, views=1, path="", default=""),
+            "mesh": Dialog(path="", default="", resolution=0, voxel=0.0, triangles=0,
                            sharp=False, report=True),
         }
+    for key, d in app.feature_dialogs.items():
+        # beside the scene file, named after it, in full; kept once the user typed another
+        stem = app.state.path.stem if app.state.path else "scene"
+        default = str(app.output_folder() / (f"{stem}.obj" if key == "mesh" else f"{stem}_render.png"))
+        if d.path in ("", d.default):
+            d.path = default
+        d.default = default
     return app.feature_dialogs
 
 
@@ -139,11 +146,12 @@ def render_views(scene, path: str, width: int, height: int, views: int, progress
 def start_render(state, app, d) -> None:
     scene = copy.deepcopy(state.document)    # not a live preview's shapes
     scene.camera = copy.deepcopy(state.view.camera)
-    w, h, views, path = int(d.width), int(d.height), max(1, int(d.views)), d.path
+    w, h, views, path = int(d.width), int(d.height), max(1, int(d.views)), str(app.output_path(d.path))
 
     def done(job):
         if job.status == "done":
             job.summary = f"wrote {', '.join(job.result[:3])}" + (" ..." if len(job.result) > 3 else "")
+            state.status = f"rendered {job.result[0]}" + (" ..." if len(job.result) > 1 else "")
     app.select_tab = "Jobs"
     state.jobs.submit(f"render {w}x{h} x{views}",
                       lambda p, c: render_views(scene, path, w, h, views, p, c), done)
@@ -152,7 +160,7 @@ def start_render(state, app, d) -> None:
 # --- mesh export -------------------------------------------------------------------------------
 def start_export(state, app, d) -> None:
     scene = copy.deepcopy(state.document)    # not a live preview's shapes
-    path = d.path
+    path = str(app.output_path(d.path))
     kw = dict(resolution=int(d.resolution) or None, voxel=float(d.voxel) or None,
               triangles=int(d.triangles) or None, sharp=bool(d.sharp),
               report_path=str(Path(path).with_suffix(".json")) if d.report else None)
@@ -165,6 +173,7 @@ def start_export(state, app, d) -> None:
         if job.status == "done" and isinstance(job.result, dict):
             keys = [k for k in job.result if isinstance(job.result[k], (int, float, str, bool))][:8]
             job.summary = f"{path}: " + ", ".join(f"{k}={_short(job.result[k])}" for k in keys)
+            state.status = f"exported {path}"
     app.select_tab = "Jobs"
     state.jobs.submit(f"export {Path(path).name}", work, done)
 
@@ -198,6 +207,8 @@ def draw_dialogs(state, app) -> None:
         if keep:
             imgui.push_item_width(-150)
             _, d.path = imgui.input_text("file", d.path)
+            from . import mark
+            mark(app, "export.path")
             if imgui.is_item_hovered():
                 imgui.set_tooltip(".obj .stl .ply .glb")
             _, d.resolution = imgui.input_int("resolution (0 auto)", d.resolution)

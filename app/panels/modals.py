@@ -5,6 +5,8 @@ from imgui_bundle import imgui
 
 from . import menu
 
+MODAL_TEXT_WIDTH = 560.0         # px: a message wider than this wraps
+
 
 def draw(state, app) -> None:
     _unsaved(state, app)
@@ -54,7 +56,7 @@ def _recovery(state, app) -> None:
         imgui.open_popup(title)
     if imgui.begin_popup_modal(title, None, imgui.WindowFlags_.always_auto_resize)[0]:
         imgui.text("The editor did not close normally last time.")
-        imgui.text(f"Recovery file: {state.recovery_offer}")
+        _wrapped(app, f"Recovery file: {state.recovery_offer}")
         if imgui.button("Restore"):
             state.restore_recovery()
             app.viewport.invalidate()
@@ -68,12 +70,29 @@ def _recovery(state, app) -> None:
         imgui.end_popup()
 
 
+def _wrapped(app, text: str) -> None:
+    """`text` wrapped to fit the window (a long error ran past its edge), scrolling when it
+    is taller than the window leaves room for."""
+    w, h = app.size
+    width = max(200.0, min(MODAL_TEXT_WIDTH, w - 80.0))
+    size = imgui.calc_text_size(text, False, width)
+    height = min(size.y, max(80.0, h - 180.0))
+    imgui.begin_child("##text", (width, height), imgui.ChildFlags_.none,
+                      imgui.WindowFlags_.none if size.y > height else imgui.WindowFlags_.no_scrollbar)
+    imgui.push_text_wrap_pos(width)
+    imgui.text_unformatted(text)
+    imgui.pop_text_wrap_pos()
+    imgui.end_child()
+
+
 def _error(state, app) -> None:
     title = "Error"
     if state.error and not imgui.is_popup_open(title):
         imgui.open_popup(title)
     if imgui.begin_popup_modal(title, None, imgui.WindowFlags_.always_auto_resize)[0]:
-        imgui.text(state.error or "")
+        _wrapped(app, state.error or "")
+        (x, y), (w, h) = tuple(imgui.get_window_pos()), tuple(imgui.get_window_size())
+        app.rects["modal.error"] = ((x, y), (x + w, y + h))
         if imgui.button("OK"):
             state.error = None
             imgui.close_current_popup()

@@ -16,6 +16,7 @@ from .. import camera as cam_math
 
 gz = imguizmo.im_guizmo
 CLICK_PIXELS = 3.0
+RECENT = 60                      # frames the frame-time plot shows (about 1-2 s while drawing)
 AXES = (((1, 0, 0), "X", 0xFF4040E0), ((0, 1, 0), "Y", 0xFF40D040), ((0, 0, 1), "Z", 0xFFE08040))
 
 
@@ -219,8 +220,16 @@ def _overlay(state, app, x, y, w, h) -> None:
                f" @ {last.scale:.0%}")
     flags = (implot.Flags_.no_title | implot.Flags_.no_inputs
              | implot.Flags_.no_frame | implot.Flags_.no_menus)
+    # The last RECENT frames only, on an axis fitted to them: fitted to all 240 kept samples,
+    # one old spike (a shader compile, 350-1000 ms) flattened every current time to a line.
+    times, vtimes = times[-RECENT:], vtimes[-RECENT:]
+    top = max([*times, *vtimes, 1.0]) * 1.2
+    app.frametime_axis = (0.0, top)
     if implot.begin_plot("##frametime", (235, 95), flags):
-        implot.setup_axes("", "ms", implot.AxisFlags_.no_tick_labels, implot.AxisFlags_.auto_fit)
+        implot.setup_axes("", "ms", implot.AxisFlags_.no_tick_labels, 0)
+        implot.setup_axis_limits(implot.ImAxis_.x1, 0, max(len(times), len(vtimes), 2) - 1,
+                                 implot.Cond_.always)
+        implot.setup_axis_limits(implot.ImAxis_.y1, 0.0, top, implot.Cond_.always)
         implot.setup_legend(implot.Location_.north_west)
         if len(times) > 1:
             implot.plot_line("ui", np.ascontiguousarray(times))
