@@ -39,7 +39,6 @@ def check_weights(path) -> dict:
     if not path.is_file():
         raise SceneError(f"model weights {path} not found" if not path.exists()
                          else f"model weights {path} is not a file")
-    check_weights(path)
     try:
         with safe_open(str(path), "pt") as f:
             meta = dict(f.metadata() or {})
