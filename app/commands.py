@@ -142,6 +142,32 @@ class EditShape(Command):
         return False
 
 
+class EditShapes(Command):
+    """Replace several shapes at once (a group transform); same-key edits during one drag merge."""
+
+    def __init__(self, after: dict[int, Shape], key: str = "", label: str = "edit shapes"):
+        super().__init__()
+        self.after, self.label = {i: s.copy() for i, s in after.items()}, label
+        self.merge_key = f"shapes{sorted(after)}:{key}" if key else None
+        self.before: Optional[dict[int, Shape]] = None
+
+    def apply(self, state):
+        if self.before is None:
+            self.before = {i: state.scene.shapes[i] for i in self.after}
+        for i, s in self.after.items():
+            state.scene.shapes[i] = s.copy()
+
+    def revert(self, state):
+        for i, s in self.before.items():
+            state.scene.shapes[i] = s
+
+    def absorb(self, later):
+        if isinstance(later, EditShapes) and later.merge_key == self.merge_key:
+            self.after = later.after
+            return True
+        return False
+
+
 class EditSettings(Command):
     """Render settings, light or the scene's camera; dataclass snapshots before and after."""
 

@@ -16,8 +16,8 @@ from sdfcore import primitives as prims
 from sdfcore.scene import Camera, Op, Scene, SceneError, Shape
 
 from . import files, values
-from .commands import (AddShapes, Command, DeleteShapes, EditSettings, EditShape, History,
-                       MoveShape)
+from .commands import (AddShapes, Command, DeleteShapes, EditSettings, EditShape, EditShapes,
+                       History, MoveShape)
 from .jobs import JobRunner
 
 
@@ -25,7 +25,7 @@ from .jobs import JobRunner
 class ViewState:
     """What the viewport shows and how it is driven; not saved with the scene."""
     camera: Camera = field(default_factory=Camera)
-    gizmo_op: str = "translate"             # 'translate' | 'rotate'
+    gizmo_op: str = "translate"             # 'translate' | 'rotate' | 'scale'
     show_grid: bool = True
     show_overlay: bool = True
     adaptive: bool = True                   # reduced resolution while something moves
@@ -40,6 +40,7 @@ class EditorState:
         self.scene = scene if scene is not None else default_scene()
         self.path: Optional[Path] = Path(path) if path else None
         self.selection: Optional[int] = 0 if self.scene.shapes else None
+        self.extra: set[int] = set()         # the other selected shapes (Ctrl/Shift-click)
         self.history = History()
         self.clipboard: list[Shape] = []
         self.view = ViewState(camera=copy.deepcopy(self.scene.camera))
@@ -71,6 +72,7 @@ class EditorState:
         except (IndexError, SceneError, ValueError) as e:
             self.status = f"{cmd.label}: {e}"
             return
+        self._keep_group(cmd)
         self.revision += 1
         # the status line tells what the newest action did: "undo edit dims" must not stay
         # through an Add, a Dup and a Del
@@ -80,6 +82,7 @@ class EditorState:
         self.end_preview()
         cmd = self.history.undo(self)
         if cmd:
+            self._keep_group(cmd)
             self.revision += 1
             self.status = f"undo {cmd.label}"
 
@@ -87,6 +90,7 @@ class EditorState:
         self.end_preview()
         cmd = self.history.redo(self)
         if cmd:
+            self._keep_group(cmd)
             self.revision += 1
             self.status = f"redo {cmd.label}"
 
@@ -96,15 +100,47 @@ class EditorState:
             return None
         return self.scene.shapes[self.selection]
 
-    def select(self, index: Optional[int]) -> None:
+    def _keep_group(self, cmd) -> None:
+        # edits keep a multi-selection; commands that insert, remove or reorder shapes set
+        # the one selection they mean, and other indices would point at other shapes
+        if not isinstance(cmd, (EditShape, EditShapes, EditSettings)):
+            self.extra.clear()
+
+    @property
+    def selected_indices(self) -> list[int]:
+        """Every selected shape, in combination order (the active one, ``selection``, too)."""
+        if self.selection is None:
+            return []
+        n = len(self.scene.shapes)
+        return sorted(i for i in self.extra | {self.selection} if 0 <= i < n)
+
+    def select(self, index: Optional[int], mode: Optional[str] = None) -> None:
+        """mode None: only `index`; 'toggle' (Ctrl/Shift-click): add or remove it; 'range'
+        (Shift-click in the outliner): everything from the active shape to it."""
         if self.preview_before is not None and index is not None:
             # a preview's shapes are not the document's: editing one would edit another shape
             self.status = "live preview: Stop the image-to-model job (or wait) to edit its shapes"
             return
         if index is not None and not 0 <= index < len(self.scene.shapes):
             index = None
-        if index != self.selection:
+        before = (self.selection, frozenset(self.extra))
+        if mode is None or index is None or self.selection is None:
+            if mode is None or index is not None:
+                self.selection, self.extra = index, set()
+        elif mode == "range":
+            lo, hi = sorted((self.selection, index))
+            self.extra |= set(range(lo, hi + 1))
             self.selection = index
+        elif index in self.selected_indices:
+            group = [i for i in self.selected_indices if i != index]
+            self.extra = set(group)
+            if self.selection == index:
+                self.selection = group[-1] if group else None
+        else:
+            self.extra.add(self.selection)
+            self.selection = index
+        self.extra.discard(self.selection)
+        if (self.selection, frozenset(self.extra)) != before:
             self.revision += 1               # the outline / gizmo changes
 
     def add_primitive(self, index: int, position=(0.0, 0.0, 0.0)) -> None:
@@ -115,7 +151,7 @@ class EditorState:
 
     def delete_selected(self) -> None:
         if self.selected is not None:
-            self.push(DeleteShapes([self.selection]))
+            self.push(DeleteShapes(self.selected_indices))
 
     def duplicate_selected(self) -> None:
         s = self.selected
@@ -156,6 +192,19 @@ class EditorState:
         self.push(EditShape(i, after, key=key or ",".join(sorted(changes)),
                             label=f"edit {','.join(sorted(changes))}"), continuous)
 
+    def edit_shapes(self, after: dict, key: str = "", continuous: bool = False) -> None:
+        """Replace several shapes in one undo step (a group transform); all or none."""
+        self.end_preview()
+        if all(s == self.scene.shapes[i] for i, s in after.items()):
+            return
+        for i, s in after.items():
+            problem = values.shape_problem(s)
+            if problem:
+                self.status = f"not applied: shape {i}: {problem}"
+                return
+        # the whole group, changed or not: a drag's steps merge under one key and one before
+        self.push(EditShapes(after, key=key, label=f"edit {len(after)} shapes"), continuous)
+
     def set_dim(self, index: int, slot: int, value: float, continuous: bool = False) -> None:
         dims = list(self.scene.shapes[index].dims)
         dims[slot] = float(value)
@@ -191,6 +240,7 @@ class EditorState:
             self.preview_before = (list(self.scene.shapes), self.selection)
         self.scene.shapes[:] = [s.copy() for s in shapes]
         self.selection = None
+        self.extra = set()
         self.revision += 1
 
     def end_preview(self) -> None:
@@ -232,6 +282,7 @@ class EditorState:
         self.history.clear()
         self.saved_position = self.autosaved_position = 0
         self.selection = 0 if scene.shapes else None
+        self.extra = set()
         self.view.camera = copy.deepcopy(scene.camera)
         self.images, self.image = [], None
         self.revision += 1

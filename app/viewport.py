@@ -21,18 +21,24 @@ import numpy as np
 from sdfcore.scene import Scene
 
 
-# Composites the raymarched colour with an outline around the selected shape, found from the
+# Composites the raymarched colour with an outline around the selected shapes, found from the
 # shape-id target (no distance function here: those live only in shaders/ and sdf_torch).
+MAX_OUTLINED = 32                # a larger multi-selection outlines its first 32 shapes
 OUTLINE_FRAGMENT = """#version 330 core
+#define MAX_OUTLINED """ + str(MAX_OUTLINED) + """
 uniform sampler2D u_colour;
 uniform sampler2D u_data;
-uniform float u_selected;
+uniform float u_selected[MAX_OUTLINED];
+uniform int u_count;
 uniform vec2 u_texel;
 in vec2 v_uv;
 out vec4 f_colour;
 bool isSelected(vec2 uv) {
     vec4 d = texture(u_data, uv);
-    return d.z > 0.5 && abs(d.y - u_selected) < 0.5;
+    if (d.z < 0.5) return false;
+    for (int k = 0; k < u_count; k++)
+        if (abs(d.y - u_selected[k]) < 0.5) return true;
+    return false;
 }
 void main() {
     vec3 c = texture(u_colour, v_uv).rgb;
@@ -141,8 +147,8 @@ class Viewport:
         # quantise so small cost jitter does not re-render at a slightly different size
         return max(self.MIN_SCALE, math.floor(scale * 20) / 20)
 
-    def _composite(self, t: Target, selected: Optional[int]) -> None:
-        if selected is None:
+    def _composite(self, t: Target, selected: tuple) -> None:
+        if not selected:
             t.shown = t.colour               # nothing to outline: show the render as it is
             return
         if self._outline is None:
@@ -154,7 +160,8 @@ class Viewport:
         t.colour.use(0)
         t.data.use(1)
         prog["u_colour"].value, prog["u_data"].value = 0, 1
-        prog["u_selected"].value = float(selected)
+        prog["u_selected"].value = [float(v) for v in selected] + [-1.0] * (MAX_OUTLINED - len(selected))
+        prog["u_count"].value = len(selected)
         prog["u_texel"].value = (1.0 / w, 1.0 / h)
         t.display_fbo.use()
         t.display_fbo.viewport = (0, 0, w, h)
@@ -194,13 +201,16 @@ class Viewport:
         self.pixel_cost = cost if self.pixel_cost is None else 0.5 * (self.pixel_cost + cost)
 
     def update(self, scene: Scene, camera, revision: int, width: int, height: int,
-               interacting: bool = False, adaptive: bool = True, selected: Optional[int] = None) -> bool:
+               interacting: bool = False, adaptive: bool = True, selected=None) -> bool:
         """Draw what changed; True when a new image is ready to show. `selected`: the scene
-        index of the shape to outline. While a progressive image is incomplete, each call draws
+        index (or indices) of the shapes to outline. While a progressive image is incomplete, each call draws
         one more band and returns False until the last."""
         width, height = max(int(width), 1), max(int(height), 1)
         scale = self.choose_scale(width, height, interacting, adaptive)
         cam_key = (tuple(camera.position), tuple(camera.target), tuple(camera.up), camera.fov_y)
+        if selected is None or isinstance(selected, int):
+            selected = () if selected is None else (selected,)
+        selected = tuple(selected)
         key = (revision, cam_key, width, height, scale, selected)
         if key == self._key:
             return False
@@ -208,7 +218,7 @@ class Viewport:
         view_scene = Scene(shapes=scene.shapes, camera=camera, light=scene.light,
                            settings=scene.settings, name=scene.name)
         visible = [i for i, s in enumerate(scene.shapes) if s.visible]
-        outline = visible.index(selected) if selected in visible else None
+        outline = tuple(visible.index(i) for i in selected if i in visible)[:MAX_OUTLINED]
         estimate = self.predict(w * h) if self.pixel_cost is not None else 0.0
         progressive = (self.progressive and scale == 1.0 and self.front is not None
                        and estimate > 1.5 * self.BAND_SECONDS)

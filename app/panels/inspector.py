@@ -18,6 +18,7 @@ KIND_WARNINGS = {
                  "subtracted or intersected meaningfully, and meshing gives a double-walled shell."),
 }
 WARNING = (1.0, 0.75, 0.25, 1.0)
+DRAG_PIXELS = 300.0          # a drag this long spans a field's whole shown range
 
 
 def _continuous() -> bool:
@@ -32,6 +33,11 @@ def draw(state, app) -> None:
     i = state.selection
     p = s.primitive
     imgui.text(f"Shape {i}: {p.name}")
+    group = state.selected_indices
+    if len(group) > 1:
+        imgui.text_wrapped(f"{len(group)} shapes selected ({', '.join(map(str, group))}): the "
+                           f"gizmo moves, turns and scales them together; the fields below "
+                           f"edit shape {i}.")
     # shape index: name and index
     imgui.set_next_item_width(-1)
     if imgui.begin_combo("##primitive", f"{p.name} ({p.index})"):
@@ -68,7 +74,10 @@ def draw(state, app) -> None:
         value = s.dims[slot.index]
         hi = slot.hi if slot.hi < prims.BIG else max(10.0, value * 2)
         lo = slot.lo if slot.lo > -prims.BIG else min(-10.0, value * 2)
-        changed, v = imgui.slider_float(f"{slot.label} ({slot.key})", value, lo, hi, "%.3f")
+        # a drag field, not a slider: a click leaves the value as it is (a slider jumped to
+        # where it was clicked, 1.5 -> 4.87), a drag changes it by the distance moved
+        changed, v = imgui.drag_float(f"{slot.label} ({slot.key})", value, (hi - lo) / DRAG_PIXELS,
+                                      lo, hi, "%.3f")
         mark(app, f"inspector.dim.{slot.key}")
         if changed:
             # in range as the file requires; nan passes min/max and is refused by edit_shape
@@ -78,7 +87,7 @@ def draw(state, app) -> None:
             rng = f"valid [{slot.lo:g}, {slot.hi:g}]"
             if slot.gen:
                 rng += f"; original generator [{slot.gen[0]:g}, {slot.gen[1]:g}]"
-            imgui.set_tooltip(rng + "; Ctrl+click to type a value")
+            imgui.set_tooltip(rng + "; drag, or Ctrl+click / double-click to type a value")
 
     imgui.separator_text("Combination")
     ops = [Op.UNION, Op.INTERSECT, Op.SUBTRACT] + ([Op.SUBTRACT_REVERSED] if s.op == Op.SUBTRACT_REVERSED else [])
@@ -86,7 +95,7 @@ def draw(state, app) -> None:
     changed, k = imgui.combo("operation", current, [OP_NAMES[o] for o in ops])
     if changed:
         state.edit_shape(i, key="op", op=ops[k])
-    changed, blend = imgui.slider_float("blend", s.blend, 0.0, 1.0, "%.3f")
+    changed, blend = imgui.drag_float("blend", s.blend, 1.0 / DRAG_PIXELS, 0.0, 1.0, "%.3f")
     mark(app, "inspector.blend")
     if changed:
         state.edit_shape(i, key="blend", continuous=_continuous(),
@@ -99,7 +108,7 @@ def draw(state, app) -> None:
     if changed:
         hsv = colorsys.rgb_to_hsv(*[min(max(c, 0.0), 1.0) for c in rgb])
         state.edit_shape(i, key="colour", continuous=_continuous(), hsv=short_all(hsv))
-    changed, hsv = imgui.slider_float3("h s v", list(s.hsv), 0.0, 1.0, "%.3f")
+    changed, hsv = imgui.drag_float3("h s v", list(s.hsv), 1.0 / DRAG_PIXELS, 0.0, 1.0, "%.3f")
     if changed:
         state.edit_shape(i, key="colour", continuous=_continuous(),
                          hsv=tuple(min(max(short(c), 0.0), 1.0) for c in hsv))

@@ -166,6 +166,8 @@ def draw(state, app) -> float:
                 v.gizmo_op = "translate"
             if imgui.menu_item("Rotate gizmo", "E / R", v.gizmo_op == "rotate")[0]:
                 v.gizmo_op = "rotate"
+            if imgui.menu_item("Scale gizmo", "S", v.gizmo_op == "scale")[0]:
+                v.gizmo_op = "scale"
             imgui.end_menu()
         imgui.end_main_menu_bar()
     return height

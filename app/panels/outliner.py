@@ -36,6 +36,7 @@ def draw(state, app) -> None:
     imgui.pop_text_wrap_pos()
     imgui.separator()
     imgui.begin_child("shapes")
+    group = set(state.selected_indices)
     for i, s in enumerate(state.scene.shapes):
         imgui.push_id(i)
         changed, visible = imgui.checkbox("##vis", s.visible)
@@ -48,8 +49,10 @@ def draw(state, app) -> None:
         label = f"{i:2d} {OP_GLYPH.get(Op(int(s.op)), '?')} {name}"
         if not s.visible:
             imgui.push_style_color(imgui.Col_.text, imgui.get_style_color_vec4(imgui.Col_.text_disabled))
-        if imgui.selectable(label, state.selection == i)[0]:
-            state.select(i)
+        if imgui.selectable(label, i in group)[0]:
+            io = imgui.get_io()
+            # Unity's habits: Ctrl-click adds or removes one, Shift-click takes the range
+            state.select(i, "toggle" if io.key_ctrl else "range" if io.key_shift else None)
         mark(app, f"outliner.row{i}")
         if not s.visible:
             imgui.pop_style_color()

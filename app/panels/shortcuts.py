@@ -44,5 +44,7 @@ def handle(state, app) -> None:
         state.view.gizmo_op = "translate"
     elif _pressed(K.e) or _pressed(K.r):
         state.view.gizmo_op = "rotate"
+    elif _pressed(K.s):
+        state.view.gizmo_op = "scale"
     elif _pressed(K.h) and state.selection is not None:
         state.toggle_visible(state.selection)

@@ -10,11 +10,11 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from imgui_bundle import imgui, imguizmo, implot
+from imgui_bundle import imgui, implot
 
 from .. import camera as cam_math
+from . import gizmo
 
-gz = imguizmo.im_guizmo
 CLICK_PIXELS = 3.0
 RECENT = 60                      # frames the frame-time plot shows (about 1-2 s while drawing)
 AXES = (((1, 0, 0), "X", 0xFF4040E0), ((0, 1, 0), "Y", 0xFF40D040), ((0, 0, 1), "Z", 0xFFE08040))
@@ -29,6 +29,7 @@ class Navigation:
         self.gizmo_using = False
         self.gizmo_over = False
         self.gizmo_drags = 0
+        self.gizmo_start: dict = {}      # the selected shapes when the gizmo drag began
 
     @property
     def active(self) -> bool:
@@ -80,7 +81,7 @@ def draw(state, app, rect) -> None:
     view_cam = state.view.camera
     vp = app.viewport
     if vp.update(state.scene, view_cam, state.revision, w, h, _interacting(state, app), state.view.adaptive,
-                 selected=state.selection):
+                 selected=state.selected_indices):
         app.viewport_times.append(vp.stats.seconds)
     tex_id = app.ui.register_texture(vp.shown)
     imgui.image(imgui.ImTextureRef(tex_id), (w, h), (0, 1), (1, 0))
@@ -89,45 +90,13 @@ def draw(state, app, rect) -> None:
     if state.view.show_grid:
         _grid(dl, view_cam, vp, x, y, w, h)
     _axes(dl, view_cam, x + 45, y + h - 45)
-    _gizmo(state, app, x, y, w, h)
+    gizmo.draw(state, app, x, y, w, h)
     _navigate(state, app, x, y, w, h)
     if state.view.show_overlay:
         _overlay(state, app, x, y, w, h)
     from . import image_to_model
     image_to_model.draw_overlay(state, app, x, y, w, h)
     imgui.end()
-
-
-def _gizmo(state, app, x, y, w, h) -> None:
-    nav = app.nav
-    gz.begin_frame()
-    gz.set_drawlist()
-    gz.set_rect(x, y, w, h)
-    gz.set_orthographic(False)
-    s = state.selected
-    if s is None or not s.visible:
-        nav.gizmo_using = nav.gizmo_over = False
-        return
-    cam = state.view.camera
-    view = gz.Matrix16(cam_math.view_to_gizmo(cam))
-    proj = gz.Matrix16(cam_math.projection_to_gizmo(cam, w / h))
-    model = gz.Matrix16(cam_math.to_gizmo(cam_math.model_matrix(s.position, s.rotation)))
-    op = gz.OPERATION.translate if state.view.gizmo_op == "translate" else gz.OPERATION.rotate
-    changed = gz.manipulate(view, proj, op, gz.MODE.world, model)
-    was_using = nav.gizmo_using
-    nav.gizmo_using = gz.is_using()
-    nav.gizmo_over = gz.is_over()
-    if nav.gizmo_using and not was_using:
-        nav.gizmo_drags += 1
-    if changed:
-        m = cam_math.from_gizmo(model.values)
-        from ..values import short_all
-        changes = {"position": short_all(m[:3, 3])}           # ImGuizmo's floats are float32
-        if op == gz.OPERATION.rotate:
-            # nearest the angles the shape had: a turn past 90 degrees must not flip them
-            changes = {"rotation": cam_math.euler_near(m[:3, :3], s.rotation)}
-        state.edit_shape(state.selection, key="gizmo", continuous=True, **changes)
-        state.view.interacting_until = time.monotonic() + 0.2
 
 
 def _navigate(state, app, x, y, w, h) -> None:
@@ -158,7 +127,8 @@ def _navigate(state, app, x, y, w, h) -> None:
         if nav.travel <= CLICK_PIXELS and nav.button == 0:
             px, py = nav.press_pos
             hit = app.viewport.pick(state.scene, (px - x) / w, (py - y) / h)
-            state.select(hit)
+            # Ctrl- or Shift-click adds or removes a shape (a click on the sky keeps the group)
+            state.select(hit, "toggle" if io.key_ctrl or io.key_shift else None)
         nav.mode = None
 
 
