@@ -30,10 +30,9 @@ from numba import njit
 
 from ..jobs import check
 from .field import Plan, SceneField
-from .grid import Grid
+from .grid import SLACK, Grid, cell_radius
 from .mc_table import CORNERS
 
-SLACK = 1.02           # 2 % more than the half-diagonal, for smooth blends' Lipschitz excess
 MIN_FOLD_BLOCKS = 4    # folds used by fewer blocks are evaluated through the full fold instead:
 #                        one call instead of many tiny ones (torch costs ~0.3 ms a call)
 _CHILDREN = np.array([(i, j, k) for i in (0, 1) for j in (0, 1) for k in (0, 1)])
@@ -71,8 +70,7 @@ def _linear(xyz: np.ndarray, stride) -> np.ndarray:
     return xyz[:, 0] * stride[0] + xyz[:, 1] * stride[1] + xyz[:, 2] * stride[2]
 
 
-def _radius(size: float, h: float) -> float:
-    return math.sqrt(3) / 2 * size * SLACK + 0.05 * h
+_radius = cell_radius
 
 
 # --- compiled kernels -------------------------------------------------------------------------

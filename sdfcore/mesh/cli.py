@@ -36,13 +36,16 @@ def register(sub) -> None:
 
 
 def _summary(r: dict) -> str:
+    timing = (f"voxel {r['voxel']:.4g}, {r['method']}, {r['time_s']['total']:.2f} s "
+              f"(+{r['time_s']['startup']:.2f} s loading libraries)")
     lines = [f"{r['path']}: {r['triangles']} triangles, {r['vertices']} vertices, "
              f"{'watertight' if r['watertight'] else 'NOT watertight'}, "
-             f"winding {'consistent' if r['winding_consistent'] else 'INCONSISTENT'}",
-             f"  vs SDF: Hausdorff {r['hausdorff']:.3g} ({r['hausdorff_voxels']:.2f} voxels), "
-             f"Chamfer-L1 {r['chamfer_l1']:.3g}; voxel {r['voxel']:.4g}, "
-             f"{r['method']}, {r['time_s']['total']:.2f} s (+{r['time_s']['startup']:.1f} s "
-             "loading libraries)"]
+             f"winding {'consistent' if r['winding_consistent'] else 'INCONSISTENT'}"]
+    if "hausdorff" in r:
+        lines.append(f"  vs SDF: Hausdorff {r['hausdorff']:.3g} ({r['hausdorff_voxels']:.2f} "
+                     f"voxels), Chamfer-L1 {r['chamfer_l1']:.3g}; {timing}")
+    else:
+        lines.append(f"  vs SDF: not measured: {'; '.join(r.get('unmeasured', []))}; {timing}")
     dec = r.get("decimation")
     if dec and "cost_hausdorff" in dec:
         lines.append(f"  decimation {dec['triangles_before']} -> {r['triangles']} triangles cost "
@@ -60,13 +63,16 @@ def cmd_export(args) -> int:
     bounds = (args.bounds[:3], args.bounds[3:]) if args.bounds else None
     progress = TextProgress(f"export {out.name}")
     try:
+        if args.points is not None and out.suffix.lower() != ".ply":
+            raise ValueError(f"--points writes a point cloud as .ply, not {out.name} (an "
+                             "occupancy grid is -o NAME.npy without --points)")
         if out.suffix.lower() == ".npy":
             r = write_occupancy(scene, out, resolution=args.resolution or 64, voxel=args.voxel,
                                 bounds=bounds, progress=progress)
             print(f"{out}: occupancy {r['shape']}, voxel {r['voxel']:.4g}, "
                   f"{100 * r['inside_fraction']:.1f}% inside (box in {out}.json)")
             return 0
-        if args.points:
+        if args.points is not None:
             r = write_point_cloud(scene, out, points=args.points, resolution=args.resolution,
                                   voxel=args.voxel, bounds=bounds, progress=progress)
             print(f"{out}: {r['points']} surface points with normals and colours")

@@ -21,6 +21,7 @@ from numba import njit
 from ..jobs import check
 from . import mc_table as mc
 from .band import Band
+from .sparse import merge_on_samples
 
 
 @njit(cache=True)
@@ -133,19 +134,6 @@ def marching_cubes_band(band: Band, progress=None, cancel=None):
         np.asarray(grid.lo, np.float64), float(grid.voxel))
     merged = np.flatnonzero(on_sample >= 0)
     if len(merged):
-        coords, faces = _merge_on_samples(coords, faces, merged, on_sample[merged])
+        coords, faces, _ = merge_on_samples(coords, faces, merged, on_sample[merged])
     return coords, faces
 
-
-def _merge_on_samples(coords, faces, vertex, sample):
-    """Vertices sitting exactly on one sample become one; collapsed triangles go."""
-    target = np.arange(len(coords))
-    _, first, inverse = np.unique(sample, return_index=True, return_inverse=True)
-    target[vertex] = vertex[first][inverse.reshape(-1)]
-    faces = target[faces]
-    ok = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
-    faces = faces[ok]
-    kept = np.zeros(len(coords), bool)
-    kept[faces.reshape(-1)] = True
-    renumber = np.cumsum(kept) - 1
-    return coords[kept], renumber[faces]

@@ -9,7 +9,14 @@ import numpy as np
 from ..scene import BLEND_SCALE, Op, Scene, SceneError
 
 DEFAULT_RESOLUTION = 128
+SLACK = 1.02           # 2 % more than the half-diagonal, for smooth blends' Lipschitz excess
 MAX_CELLS = 4096          # per axis; beyond this the keys of the welder would overflow anyway
+
+
+def cell_radius(size: float, h: float) -> float:
+    """The ball test of both bands (band.py, sparse.py): a cell of edge `size` (world units) on a
+    grid of voxel h holds no surface when |d| at its centre exceeds this."""
+    return math.sqrt(3) / 2 * size * SLACK + 0.05 * h
 
 
 def scene_bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray]:

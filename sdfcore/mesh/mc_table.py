@@ -200,8 +200,37 @@ class Table:
         self.ambiguous, self.cut = ambiguous, cut
 
 
+_FIELDS = ("count", "edges", "centre", "ambiguous", "cut")
+
+
 @lru_cache(maxsize=1)
 def table() -> Table:
+    """The table, from a cache file beside this module when one was written from this very
+    source (deriving it costs 0.09-0.13 s, a fifth of a whole default-resolution export; loading
+    it 5 ms)."""
+    import hashlib
+    from pathlib import Path
+    here = Path(__file__)
+    digest = hashlib.sha256(here.read_bytes()).hexdigest()[:16]
+    cache = here.parent / "__pycache__" / f"mc_table-{digest}.npz"
+    try:
+        with np.load(cache) as z:
+            return Table(*(z[k] for k in _FIELDS))
+    except (OSError, KeyError, ValueError):
+        pass
+    tb = _derive()
+    try:
+        from ..io_utils import atomic_path
+        cache.parent.mkdir(exist_ok=True)
+        with atomic_path(cache) as tmp:
+            with open(tmp, "wb") as f:
+                np.savez(f, **{k: getattr(tb, k) for k in _FIELDS})
+    except OSError:
+        pass                           # a read-only install derives it once per process
+    return tb
+
+
+def _derive() -> Table:
     variants, row_variant = [], np.empty(256 * 64, np.int64)
     for case in range(256):
         amb = ambiguous_faces(case)

@@ -9,67 +9,33 @@ distance to the mesh. Hausdorff is the worse of the two maxima, Chamfer-L1 the m
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
-
-from .field import SceneField
 
 
 def topology(vertices: np.ndarray, faces: np.ndarray) -> dict:
     """Counts, watertightness (every edge in exactly two triangles), consistent winding (those
     two use it in opposite directions), enclosed volume (positive: normals point outwards), area.
+
+    Two sorts of the 3F edge keys in numpy (the compiled kernel this replaced was ~4x faster,
+    but loading numba cost a whole export more than the sorts: see sparse.py).
     """
-    v = np.ascontiguousarray(vertices, np.float64)
-    f = np.ascontiguousarray(faces, np.int64)
-    watertight, consistent, volume, area = _topology(v, f)
+    v = np.ascontiguousarray(vertices, np.float64).reshape(-1, 3)
+    f = np.ascontiguousarray(faces, np.int64).reshape(-1, 3)
+    n = max(len(v), 1)
+    src, dst = f.reshape(-1), f[:, [1, 2, 0]].reshape(-1)
+    directed = np.sort(src * n + dst)
+    consistent = not np.any(directed[1:] == directed[:-1])   # each directed edge used once
+    both = np.sort(np.minimum(src, dst) * n + np.maximum(src, dst))
+    # watertight: the undirected keys come in runs of exactly two
+    watertight = (len(both) % 2 == 0 and np.array_equal(both[0::2], both[1::2])
+                  and not np.any(both[2::2] == both[1:-1:2]))
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    cross = np.cross(b - a, c - a)
+    volume = float(np.einsum("ij,ij->", a, cross)) / 6.0
+    area = float(np.linalg.norm(cross, axis=1).sum()) / 2.0
     return {"vertices": int(len(v)), "triangles": int(len(f)),
             "watertight": bool(len(f)) and bool(watertight),
-            "winding_consistent": bool(consistent), "volume": float(volume),
-            "area": float(area), "outward": float(volume) > 0}
-
-
-@njit(cache=True)
-def _topology(v, f):
-    """(watertight, consistent, volume, area): directed edges grouped by their first vertex
-    (counting sort), then each edge's uses and its reverse's looked up among a few neighbours."""
-    n = len(v)
-    start = np.zeros(n + 1, np.int64)
-    for t in range(len(f)):
-        for k in range(3):
-            start[f[t, k] + 1] += 1
-    for i in range(n):
-        start[i + 1] += start[i]
-    nxt = start[:-1].copy()
-    dst = np.empty(3 * len(f), np.int64)
-    volume = 0.0
-    area = 0.0
-    for t in range(len(f)):
-        for k in range(3):
-            s = f[t, k]
-            dst[nxt[s]] = f[t, (k + 1) % 3]
-            nxt[s] += 1
-        a, b, c = f[t, 0], f[t, 1], f[t, 2]
-        ux, uy, uz = v[b, 0] - v[a, 0], v[b, 1] - v[a, 1], v[b, 2] - v[a, 2]
-        wx, wy, wz = v[c, 0] - v[a, 0], v[c, 1] - v[a, 1], v[c, 2] - v[a, 2]
-        cx, cy, cz = uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx
-        volume += (v[a, 0] * cx + v[a, 1] * cy + v[a, 2] * cz) / 6.0
-        area += np.sqrt(cx * cx + cy * cy + cz * cz) / 2.0
-    watertight = True
-    consistent = True
-    for s in range(n):
-        for i in range(start[s], start[s + 1]):
-            d = dst[i]
-            same = 0
-            for j in range(start[s], start[s + 1]):
-                same += dst[j] == d
-            back = 0
-            if d != s:
-                for j in range(start[d], start[d + 1]):
-                    back += dst[j] == s
-            if same != 1:
-                consistent = False
-            if same + back != 2:   # an undirected edge in exactly two triangles
-                watertight = False
-    return watertight, consistent, volume, area
+            "winding_consistent": bool(consistent), "volume": volume,
+            "area": area, "outward": volume > 0}
 
 
 def sample_surface(vertices: np.ndarray, faces: np.ndarray, n: int, rng) -> np.ndarray:
@@ -85,23 +51,13 @@ def sample_surface(vertices: np.ndarray, faces: np.ndarray, n: int, rng) -> np.n
     return a + u[:, None] * (b - a) + v[:, None] * (c - a)
 
 
-@njit(cache=True)
 def _areas_and_centroids(v, f):
-    """Twice each triangle's area (F,) and its centroid (F, 3), without (F, 3, 3) temporaries."""
-    area = np.empty(len(f))
-    centroid = np.empty((len(f), 3))
-    for t in range(len(f)):
-        a, b, c = f[t, 0], f[t, 1], f[t, 2]
-        ux, uy, uz = v[b, 0] - v[a, 0], v[b, 1] - v[a, 1], v[b, 2] - v[a, 2]
-        wx, wy, wz = v[c, 0] - v[a, 0], v[c, 1] - v[a, 1], v[c, 2] - v[a, 2]
-        cx, cy, cz = uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx
-        area[t] = np.sqrt(cx * cx + cy * cy + cz * cz)
-        for k in range(3):
-            centroid[t, k] = (v[a, k] + v[b, k] + v[c, k]) / 3.0
-    return area, centroid
+    """Twice each triangle's area (F,) and its centroid (F, 3)."""
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    return np.linalg.norm(np.cross(b - a, c - a), axis=1), (a + b + c) / 3.0
 
 
-def project_to_surface(field: SceneField, points: np.ndarray, scale: float, voxel: float,
+def project_to_surface(field, points: np.ndarray, scale: float, voxel: float,
                        steps: int = 6) -> np.ndarray:
     """Newton-project points onto the zero set; returns those that landed on the boundary.
 
@@ -155,15 +111,81 @@ def closest_point_on_triangles(p, a, b, c):
 
 
 def distance_to_mesh(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
-                     k: int = 8, chunk: int = 8192) -> np.ndarray:
-    """Distance from each point to the mesh: exact over the k triangles with nearest centroids.
+                     k: int = 8, chunk: int = 8192, face_voxel=None, grid=None) -> np.ndarray:
+    """Distance from each point to the mesh.
 
-    Never below the true distance; equal to it unless the nearest triangle's centroid is not
-    among the k nearest centroids (only possible next to very uneven triangles).
+    With face_voxel (the voxel each triangle of a marching-cubes mesh came from) and its grid:
+    exact for every point within a voxel of the mesh, from the triangles of the 27 voxels
+    around it (a triangle lies in its closed voxel, so one nearer than a voxel is among them);
+    the rest, and meshes without face_voxel, go to the k-d tree below.
     """
-    from scipy.spatial import cKDTree
+    points = np.asarray(points, np.float64).reshape(-1, 3)
     vertices = np.ascontiguousarray(vertices, np.float64)
-    area, centroid = _areas_and_centroids(vertices, np.ascontiguousarray(faces, np.int64))
+    faces = np.ascontiguousarray(faces, np.int64)
+    out = np.full(len(points), np.inf)
+    todo = np.arange(len(points))
+    if face_voxel is not None and len(faces) and len(points):
+        out = _near_voxels(points, vertices, faces, np.asarray(face_voxel, np.int64), grid)
+        todo = np.flatnonzero(~(out < grid.voxel))
+    if len(todo):
+        out[todo] = _tree_distance(points[todo], vertices, faces, k, chunk)
+    return out
+
+
+_OFFSETS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)])
+
+
+def _near_voxels(points, vertices, faces, face_voxel, grid, chunk: int = 1 << 18):
+    """Distance to the nearest triangle among those of the 27 voxels around each point
+    (inf where there are none). The point's own voxel first; then only the neighbours whose box
+    is nearer than that (true-surface points sit ~0.05 voxel from the mesh: mostly none)."""
+    n = np.asarray(grid.cells, np.int64) + 2          # keys of voxels -1 .. cells
+
+    def key(xyz):
+        xyz = np.clip(xyz, -1, n - 2) + 1
+        return (xyz[..., 0] * n[1] + xyz[..., 1]) * n[2] + xyz[..., 2]
+
+    fkey = key(face_voxel)
+    order = np.argsort(fkey, kind="stable")
+    sorted_keys = fkey[order]
+    local = (points - grid.lo) / grid.voxel
+    home = np.floor(local).astype(np.int64)
+    best = np.full(len(points), np.inf)
+
+    def search(point, voxel):
+        """best[point] = min(best, distance to the triangles of voxel), for pairs of arrays."""
+        wanted = key(voxel)
+        first = np.searchsorted(sorted_keys, wanted, "left")
+        count = np.searchsorted(sorted_keys, wanted, "right") - first
+        keep = count > 0
+        point, first, count = point[keep], first[keep], count[keep]
+        rows = np.repeat(np.arange(len(count)), count)
+        tri = order[np.repeat(first - np.cumsum(count) + count, count) + np.arange(len(rows))]
+        who = point[rows]
+        for s in range(0, len(tri), chunk):
+            t = vertices[faces[tri[s:s + chunk]]]
+            p = points[who[s:s + chunk]]
+            q = closest_point_on_triangles(p, t[:, 0], t[:, 1], t[:, 2])
+            np.minimum.at(best, who[s:s + chunk], np.sqrt(((q - p) ** 2).sum(-1)))
+
+    search(np.arange(len(points)), home)
+    inside = local - home                              # in [0, 1): the point in its voxel
+    gap = np.stack([np.zeros_like(inside), inside, 1 - inside], 0)    # offsets 0, -1, +1
+    pick = np.where(_OFFSETS == -1, 1, np.where(_OFFSETS == 1, 2, 0))
+    box = np.sqrt(sum(gap[pick[:, a], :, a].T ** 2 for a in range(3))) * grid.voxel  # (P, 27)
+    box[:, 13] = np.inf                                # the home voxel, done
+    point, offset = np.nonzero(box < best[:, None])
+    if len(point):
+        search(point, home[point] + _OFFSETS[offset])
+    return best
+
+
+def _tree_distance(points, vertices, faces, k, chunk):
+    """Exact over the k triangles with nearest centroids: never below the true distance, equal
+    to it unless the nearest triangle's centroid is not among the k nearest (only possible
+    next to very uneven triangles)."""
+    from scipy.spatial import cKDTree
+    area, centroid = _areas_and_centroids(vertices, faces)
     # zero-area triangles add no surface and would divide by zero below
     keep = np.flatnonzero(area > 0)
     faces, centroid = faces[keep], centroid[keep]
@@ -187,27 +209,43 @@ def band_points(voxels: np.ndarray, grid, n: int, rng) -> np.ndarray:
     return grid.lo + (pick + rng.random((n, 3))) * grid.voxel
 
 
-def measure(field: SceneField, vertices: np.ndarray, faces: np.ndarray, truth: np.ndarray,
-            voxel: float, n: int = 20_000, seed: int = 0) -> dict:
-    """Two-sided distances between mesh and true surface; `truth` are true-surface points."""
+def measure(field, vertices: np.ndarray, faces: np.ndarray, truth: np.ndarray,
+            voxel: float, n: int = 20_000, seed: int = 0, face_voxel=None, grid=None) -> dict:
+    """Two-sided distances between mesh and true surface; `truth` are true-surface points.
+
+    Whatever cannot be measured is said in ``unmeasured`` rather than raised (no true-surface
+    point landed, e.g. a voxel as large as the scene): the mesh is not lost over its report.
+    """
     rng = np.random.default_rng(seed)
     if len(faces) == 0:
         raise ValueError("the mesh has no triangles to measure")
     on_mesh = sample_surface(vertices, faces, n, rng)
     accuracy = np.abs(field.distance(on_mesh, precise=True))
-    completeness = distance_to_mesh(truth, vertices, faces)
-    return {
-        "hausdorff": float(max(accuracy.max(), completeness.max())),
-        "hausdorff_voxels": float(max(accuracy.max(), completeness.max()) / voxel),
-        "chamfer_l1": float((accuracy.mean() + completeness.mean()) / 2),
-        "accuracy_mean": float(accuracy.mean()), "accuracy_max": float(accuracy.max()),
-        "completeness_mean": float(completeness.mean()),
-        "completeness_max": float(completeness.max()),
-        "samples": [int(len(on_mesh)), int(len(truth))],
-    }
+    accuracy = accuracy[np.isfinite(accuracy)]
+    completeness = (distance_to_mesh(truth, vertices, faces, face_voxel=face_voxel, grid=grid)
+                    if len(truth) else np.zeros(0))
+    out = {"samples": [int(len(accuracy)), int(len(truth))]}
+    unmeasured = []
+    if len(accuracy):
+        out.update(accuracy_mean=float(accuracy.mean()), accuracy_max=float(accuracy.max()))
+    else:
+        unmeasured.append("accuracy (the field is not finite at any point sampled on the mesh)")
+    if len(completeness):
+        out.update(completeness_mean=float(completeness.mean()),
+                   completeness_max=float(completeness.max()))
+    else:
+        unmeasured.append("completeness (no sample landed on the true surface: "
+                          "try a smaller voxel)")
+    if not unmeasured:
+        worst = max(out["accuracy_max"], out["completeness_max"])
+        out.update(hausdorff=float(worst), hausdorff_voxels=float(worst / voxel),
+                   chamfer_l1=float((out["accuracy_mean"] + out["completeness_mean"]) / 2))
+    else:
+        out["unmeasured"] = unmeasured
+    return out
 
 
-def true_surface(field: SceneField, voxels: np.ndarray, grid, n: int = 20_000, seed: int = 1):
+def true_surface(field, voxels: np.ndarray, grid, n: int = 20_000, seed: int = 1):
     rng = np.random.default_rng(seed)
     scale = float(np.max(grid.hi - grid.lo))
     return project_to_surface(field, band_points(voxels, grid, n, rng), scale, grid.voxel)

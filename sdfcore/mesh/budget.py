@@ -1,0 +1,108 @@
+"""Memory an export will need, predicted before the work, against the memory the machine has.
+
+A mesh's size follows its surface, not its grid: triangles ~ 2 per surface voxel, and the
+surface voxels are estimated from a coarse pass of centre tests (the band's own ball test at
+cells of S voxels, at most ~110k of them: a few ms through either field). A kept cell holds about
+S² surface voxels on average (a band of kept cells is ~1.7 S thick around a surface cut by ~1.6
+voxels per voxel face of area), so triangles ~ 2 S² per kept cell: an overestimate for flat
+scenes, close for curved ones (bottle and README scene at 256: see tests/test_mesh_limits.py).
+
+Bytes per triangle were measured as peak resident memory over triangles (bench/mesh.py's peak
+column and runs of ``sdfnet export`` at 256-1024): the GL path ~330 B (leaf samples, the welding
+keys, vertices, colours, normals and the writer's chunk), the compiled path ~260 B plus its dense
+page table of one int32 per 4x4x4 voxels. An occupancy grid is one byte per cell.
+
+The budget is MemAvailable from /proc/meminfo (the OS's estimate of what can be allocated
+without swapping), or SDFNET_MEMORY_LIMIT_MB when that is set and smaller.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from ..scene import SceneError
+from .grid import Grid, cell_radius
+
+BYTES_PER_TRIANGLE = {"glsl": 330, "torch": 260}
+BASE_BYTES = 64 << 20          # the libraries, the context and small arrays
+COARSE_CELLS = 48              # coarse cells along the longest axis for the estimate
+
+
+class MemoryBudgetError(SceneError):
+    """The export would need more memory than the machine has free (a ValueError)."""
+
+
+def available_bytes() -> int:
+    limit = None
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    limit = int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    forced = os.environ.get("SDFNET_MEMORY_LIMIT_MB")
+    if forced:
+        limit = min(limit or 1 << 62, int(float(forced) * (1 << 20)))
+    return int(limit) if limit else 1 << 62
+
+
+def estimate_triangles(field, grid: Grid) -> int:
+    """Triangles a marching-cubes mesh of `grid` will have, from a coarse pass of the field."""
+    n = np.asarray(grid.cells, np.int64)
+    size = max(1, int(math.ceil(int(n.max()) / COARSE_CELLS)))
+    axes = [np.arange(0, c, size) + size / 2 for c in n]
+    centres = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    d = field.distance((grid.lo + centres * grid.voxel).astype(np.float32))
+    kept = int(np.count_nonzero(np.abs(d) <= cell_radius(size * grid.voxel, grid.voxel)))
+    return 2 * kept * size * size
+
+
+def mesh_bytes(triangles: int, grid: Grid, evaluator: str) -> int:
+    out = BASE_BYTES + BYTES_PER_TRIANGLE[evaluator] * triangles
+    if evaluator == "torch":               # band.py's dense page table, int32 per 4^3 voxels
+        out += 4 * int(np.prod(np.asarray(grid.cells) // 4 + 1))
+    return int(out)
+
+
+def _mb(n: int) -> str:
+    return f"{n / 2 ** 20:,.0f} MB"
+
+
+def check_mesh(field, grid: Grid, evaluator: str, resolution_of) -> dict:
+    """Refuse (MemoryBudgetError) before the work when the mesh will not fit; returns the
+    estimate. resolution_of(voxel) gives the longest side in cells, for the message."""
+    triangles = estimate_triangles(field, grid)
+    need, have = mesh_bytes(triangles, grid, evaluator), available_bytes()
+    estimate = {"triangles": triangles, "bytes": need, "available_bytes": have}
+    if need > have:
+        res = resolution_of(grid.voxel)
+        # triangles grow with the square of the resolution (the page table with its cube)
+        fits = int(res * math.sqrt(max(have - BASE_BYTES, 0) / max(need - BASE_BYTES, 1)))
+        while fits > 4 and mesh_bytes(int(triangles * (fits / res) ** 2),
+                                      _scaled(grid, res / fits), evaluator) > have:
+            fits = int(fits * 0.95)
+        raise MemoryBudgetError(
+            f"this export needs about {_mb(need)} (~{triangles:,} triangles at resolution "
+            f"{res}) but {_mb(have)} is free; the largest resolution that fits is about "
+            f"{max(fits, 4)} (--resolution {max(fits, 4)})")
+    return estimate
+
+
+def check_occupancy(grid: Grid, resolution: int) -> None:
+    need = BASE_BYTES + int(np.prod(grid.cells))
+    have = available_bytes()
+    if need > have:
+        fits = int(resolution * ((have - BASE_BYTES) / max(need - BASE_BYTES, 1)) ** (1 / 3))
+        raise MemoryBudgetError(
+            f"an occupancy grid of {' x '.join(str(int(c)) for c in grid.cells)} needs about "
+            f"{_mb(need)} but {_mb(have)} is free; the largest resolution that fits is about "
+            f"{max(fits, 4)} (--resolution {max(fits, 4)})")
+
+
+def _scaled(grid: Grid, factor: float) -> Grid:
+    """The grid with `factor` times the voxel (for the page table's size at a resolution)."""
+    blocks = tuple(max(1, int(math.ceil(b / factor))) for b in grid.blocks)
+    return Grid(lo=grid.lo, voxel=grid.voxel * factor, blocks=blocks, block=grid.block)
