@@ -164,7 +164,7 @@ def test_values_rule_is_the_csv_readers():
     from sdfcore.scene import Camera, Light, RenderSettings, Scene, SceneError, Shape
     assert short(0.44999998807907104) == 0.45 and short(np.float32(1e-5)) == 1e-5
     for bad in (Shape(blend=float("nan")), Shape(blend=1.5), Shape(position=(0.0, float("inf"), 0.0)),
-                Shape.of(2, slots={"a": -1.0})):
+                Shape.of(2, slots={"a": -1.0}), Shape(position=(2e4, 0.0, 0.0))):
         assert shape_problem(bad)
         text = csvio.format_scenes({"x.png": Scene(shapes=[bad])})
         with pytest.raises(SceneError):
