@@ -153,22 +153,32 @@ class EditorState:
         if self.selected is not None:
             self.push(DeleteShapes(self.selected_indices))
 
+    def _add_block(self, shapes, at: int, label: str) -> None:
+        """Insert `shapes` at `at` and select them all (a duplicated or pasted group)."""
+        self.push(AddShapes(shapes, at, label))
+        if len(shapes) > 1 and self.selection == at + len(shapes) - 1:
+            self.extra = set(range(at, at + len(shapes) - 1))
+
     def duplicate_selected(self) -> None:
-        s = self.selected
-        if s is not None:
-            x, y, z = s.position
-            self.push(AddShapes([s.copy(position=(x + 0.5, y, z))], self.selection + 1, "duplicate"))
+        group = self.selected_indices
+        if group:
+            copies = [self.scene.shapes[i].copy(position=(self.scene.shapes[i].position[0] + 0.5,
+                                                          *self.scene.shapes[i].position[1:]))
+                      for i in group]
+            self._add_block(copies, group[-1] + 1, "duplicate")
 
     def copy_selected(self) -> None:
-        if self.selected is not None:
-            self.clipboard = [self.selected.copy()]
-            self.status = f"copied {self.selected.primitive.name}"
+        group = self.selected_indices
+        if group:
+            self.clipboard = [self.scene.shapes[i].copy() for i in group]
+            self.status = (f"copied {self.selected.primitive.name}" if len(group) == 1
+                           else f"copied {len(group)} shapes")
 
     def paste(self) -> None:
         if not self.clipboard:
             return
-        at = (self.selection + 1) if self.selection is not None else len(self.scene.shapes)
-        self.push(AddShapes(self.clipboard, at, "paste"))
+        at = (self.selected_indices[-1] + 1) if self.selection is not None else len(self.scene.shapes)
+        self._add_block(self.clipboard, at, "paste")
 
     def move_selected(self, delta: int) -> None:
         if self.selection is None:

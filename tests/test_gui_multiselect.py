@@ -180,9 +180,23 @@ def test_selection_modes_and_group_edit_without_a_window(tmp_path):
     st.undo()
     assert [s.position[0] for s in st.scene.shapes] == [0.0, 1.0, 2.0, 3.0]
     assert st.selected_indices == [1, 2, 3]
+    # Dup and Copy/Paste take the group and select the copies
+    st.select(1)
+    st.select(3, "toggle")
+    st.duplicate_selected()
+    assert [s.position[0] for s in st.scene.shapes] == [0.0, 1.0, 2.0, 3.0, 1.5, 3.5]
+    assert st.selected_indices == [4, 5]
+    st.copy_selected()
+    st.paste()
+    assert len(st.scene.shapes) == 8 and st.selected_indices == [6, 7]
+    st.undo()
+    st.undo()
+    st.select(1)
+    st.select(3, "range")
     # a group edit the file would refuse changes nothing
     st.edit_shapes({1: st.scene.shapes[1].copy(blend=float("nan"))})
     assert st.status.startswith("not applied: shape 1:") and len(st.history.undo_stack) == 0
+    assert len(st.scene.shapes) == 4
     st.delete_selected()
     assert len(st.scene.shapes) == 1 and st.selected_indices == [0]
     st.undo()

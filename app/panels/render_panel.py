@@ -11,14 +11,15 @@ from ..values import camera_problem, short, short_all
 def draw(state, app) -> None:
     st, light = state.scene.settings, state.scene.light
     active = imgui.is_item_active
-    changed, v = imgui.slider_int("march steps", st.max_steps, 16, 1024)
+    # drag fields, not sliders: a click leaves a value as it is (a slider jumped to the click)
+    changed, v = imgui.drag_int("march steps", st.max_steps, 2.0, 16, 1024)
     if changed:
         state.edit_settings("settings", continuous=active(), max_steps=int(v))
-    changed, v = imgui.slider_float("hit epsilon", st.hit_epsilon, 1e-5, 0.05, "%.5f",
-                                    imgui.SliderFlags_.logarithmic)
+    changed, v = imgui.drag_float("hit epsilon", st.hit_epsilon, 0.0001, 1e-5, 0.05, "%.5f",
+                                  imgui.SliderFlags_.logarithmic)
     if changed:
         state.edit_settings("settings", continuous=active(), hit_epsilon=short(v))
-    changed, v = imgui.slider_float("max distance", st.max_distance, 10.0, 2000.0, "%.0f")
+    changed, v = imgui.drag_float("max distance", st.max_distance, 5.0, 10.0, 2000.0, "%.0f")
     if changed:
         state.edit_settings("settings", continuous=active(), max_distance=short(v))
     changed, v = imgui.checkbox("soft shadows", st.shadows)
@@ -44,7 +45,7 @@ def draw(state, app) -> None:
         direction = (math.cos(e) * math.sin(a), -math.sin(e), math.cos(e) * math.cos(a))
         state.edit_settings("light", key="direction", continuous=active(),
                             direction=tuple(round(c, 6) for c in direction))
-    changed, v = imgui.slider_float("ambient", light.ambient, 0.0, 1.0)
+    changed, v = imgui.drag_float("ambient", light.ambient, 0.003, 0.0, 1.0)
     if changed:
         state.edit_settings("light", continuous=active(), ambient=short(v))
     changed, v = imgui.color_edit3("light colour", list(light.colour))
@@ -61,7 +62,7 @@ def draw(state, app) -> None:
 
     imgui.separator_text("Camera")
     cam = state.view.camera
-    changed, fov = imgui.slider_float("field of view", cam.fov_y, 10.0, 120.0, "%.1f deg")
+    changed, fov = imgui.drag_float("field of view", cam.fov_y, 0.3, 10.0, 120.0, "%.1f deg")
     if changed:
         from ..camera import copy_camera
         view = copy_camera(cam, fov_y=short(fov))
@@ -82,6 +83,6 @@ def draw(state, app) -> None:
 
 
 def _two(label, a, b):
-    changed, v = imgui.slider_float2(label, [a, b], -180.0, 180.0, "%.0f")
+    changed, v = imgui.drag_float2(label, [a, b], 1.0, -180.0, 180.0, "%.0f")
     v = [v[0], max(-89.0, min(89.0, v[1]))]
     return changed, v
