@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from test_gui_editor import (ROOT, centre, click, display, drag, frames, key, move,  # noqa: F401
+from test_gui_editor import (centre, click, display, drag, frames, key, move,  # noqa: F401
                              run_scenario, save)
 
 THIS = Path(__file__).resolve()
