@@ -84,6 +84,12 @@ def _downsample(rgb, alpha):
     return (t[..., :3], t[..., 3]) if alpha is not None else (t, None)
 
 
+def _shrunk(size: tuple[int, int], side: int) -> tuple[int, int]:
+    w, h = size
+    scale = side / max(w, h)
+    return max(1, round(w * scale)), max(1, round(h * scale))
+
+
 def load_image(source) -> tuple[np.ndarray, np.ndarray | None]:
     """(rgb float32 HxWx3 in 0..1, alpha HxW or None) from a path or an array."""
     if isinstance(source, (str, os.PathLike)):
@@ -105,6 +111,11 @@ def load_image(source) -> tuple[np.ndarray, np.ndarray | None]:
                         img.load()
                         if max(img.size) > 4 * MAX_SIDE and img.mode in ("RGB", "RGBA", "L", "LA", "P"):
                             img.thumbnail((2 * MAX_SIDE, 2 * MAX_SIDE))
+                        elif max(img.size) > 4 * MAX_SIDE:
+                            # 16-bit, 32-bit and float modes too (thumbnail takes only 8-bit):
+                            # as float64 a 20000^2 16-bit PNG of 811 KB passed 8 GB (issue 13
+                            # item 5); a box filter keeps the mean, as the later area resample
+                            img = img.resize(_shrunk(img.size, 2 * MAX_SIDE), Image.BOX)
                         rgb, alpha = _from_pil(img)
                 finally:
                     Image.MAX_IMAGE_PIXELS = old
