@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Trains the per-part proposal network (sdfcore/learn/explain/weights/parts.safetensors):
 # one process streams fresh generated regions into shards, the other trains on them as they
-# arrive. About 100 minutes on the 2-core VM. Usage: bash scripts/train_parts.sh [DATA_DIR] [STEPS]
+# arrive. The schedule runs on wall time (55 minutes by default, cosine-annealed to the end) on the 2-core VM. Usage: bash scripts/train_parts.sh [DATA_DIR] [MINUTES]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA="${1:-/tmp/sdfnet-parts}"
-STEPS="${2:-36000}"
+MINUTES="${2:-55}"
 mkdir -p "$DATA"
 .venv/bin/python -m sdfcore.learn.explain.part_train gen --out "$DATA" --seed 5000 --count 400000 &
 GEN=$!
 trap 'kill $GEN 2>/dev/null || true' EXIT
 until ls "$DATA"/shard-*.npz >/dev/null 2>&1; do sleep 5; done
-.venv/bin/python -m sdfcore.learn.explain.part_train train --data "$DATA" --steps "$STEPS" --seed 0
+.venv/bin/python -m sdfcore.learn.explain.part_train train --data "$DATA" --minutes "$MINUTES" --seed 0

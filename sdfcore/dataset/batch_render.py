@@ -103,6 +103,7 @@ class SlotProgramKey:
     ops: tuple[int, ...]
     slots: int
     blocks: int = 1
+    exact_up_to: int = 0     # a scene of at most this many distinct types: a program of just them
 
 
 def pack_slots(scene: Scene, key: SlotProgramKey) -> np.ndarray:
@@ -210,11 +211,16 @@ class BatchRenderer:
 
     @staticmethod
     def key_for_types(key: SlotProgramKey, present) -> SlotProgramKey:
-        """scene_key for a scene whose visible shapes have the primitive types `present`."""
+        """scene_key for a scene whose visible shapes have the primitive types `present`.
+        With `exact_up_to`, a scene of that few types gets a program of those types alone: a
+        step of a one-shape scene then evaluates one distance, not its block's four or five
+        (the hypothesis search draws thousands of such tiles and compiles 17 such programs)."""
+        present = set(present)
+        if 0 < len(present) <= key.exact_up_to and present <= set(key.types):
+            return SlotProgramKey(tuple(t for t in key.types if t in present), key.ops, key.slots)
         n = max(1, min(key.blocks, len(key.types) // MIN_BLOCK))
         if n == 1:
             return SlotProgramKey(key.types, key.ops, key.slots)
-        present = set(present)
         used = {b for b in range(n) if present & set(key.types[b::n])}
         types = tuple(t for i, t in enumerate(key.types) if i % n in used)
         return SlotProgramKey(types or key.types[:1], key.ops, key.slots)

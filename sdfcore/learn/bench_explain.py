@@ -19,7 +19,10 @@ EXAMPLE_SIZE = 256
 def run_explain(stratum_data, budget: float, count: int, weights=None):
     """(predictions, times) of the explain method on the first `count` images."""
     from .predict import predict_image
+    from .. import primitives as prims
+    from .explain.hyprender import warm_up
     preds, times = [], []
+    warm_up(prims.DATASET_SHAPES)      # the one-type programs compile once, not in a budget
     predict_image(stratum_data["images"][0], refine_seconds=min(budget, 0.2), weights=weights)
     for i, img in enumerate(stratum_data["images"][:count]):
         t = time.perf_counter()

@@ -17,6 +17,7 @@ import numpy as np
 from ... import codegen
 from ...dataset.batch_render import BatchRenderer, SlotProgramKey, screen_rect
 from ...scene import Scene
+from .hypothesis import scene_of
 
 
 @dataclass(frozen=True)
@@ -129,3 +130,19 @@ def render_hypotheses(scenes: list[Scene], window: Window, res: int,
     if not scenes:
         return (np.zeros((0, res, res, 3), np.uint8), np.zeros((0, res, res), np.uint8))
     return window_renderer(window).render(scenes, res, res, key, masks=True)
+
+
+def warm_up(types, slots: int = 4) -> None:
+    """Compile and JIT the one-type programs a search draws (llvmpipe compiles a program at
+    its first draw, tens of milliseconds each): once per process, before a budget counts."""
+    from ...dataset.sampling import ORIGINAL_LIGHT
+    from ...scene import Camera, Light
+    from .hypothesis import ShapeHyp, sized_dims
+    from .search import EXACT_TYPES
+    base = Scene(camera=Camera(), light=Light(direction=ORIGINAL_LIGHT))
+    z = float(np.linalg.norm(np.asarray(base.camera.position) - np.asarray(base.camera.target)))
+    scenes = [scene_of([ShapeHyp(t, 0.0, 0.0, z, np.array([1.0, 0, 0, 0]), sized_dims(t, 1.0))],
+                       base, lambda k: (0.0, 1.0, 1.0)) for t in types]
+    key = SlotProgramKey(tuple(sorted(types)), (0, 1, 2), slots, blocks=4,
+                         exact_up_to=EXACT_TYPES)
+    render_hypotheses(scenes, Window(0.0, 0.0, 0.5), 8, key)

@@ -7,7 +7,7 @@ earlier step saw. A held-out shard of another seed gives the accuracy curve. The
 come from ``scripts/train_parts.sh`` (its seeds and step count are in the weights' metadata).
 
     python -m sdfcore.learn.explain.part_train gen --out DIR --seed 5000 --count 400000
-    python -m sdfcore.learn.explain.part_train train --data DIR --steps 30000 --out W
+    python -m sdfcore.learn.explain.part_train train --data DIR --minutes 55 --out W
 """
 from __future__ import annotations
 
@@ -41,7 +41,10 @@ def _load(paths) -> tuple[np.ndarray, np.ndarray]:
 
 
 def train(data: Path, steps: int, out: Path, batch: int = 128, lr: float = 2e-3, seed: int = 0,
-          threads: int = 1, log_every: int = 250, save_every: int = 2000) -> dict:
+          threads: int = 1, log_every: int = 250, save_every: int = 1000,
+          minutes: float | None = None) -> dict:
+    """`minutes`: the learning-rate schedule runs on wall time instead of steps (warm-up 5%,
+    cosine to zero at the deadline), so a run on a shared machine still ends annealed."""
     import torch
     import torch.nn.functional as F
     from ... import primitives as prims
@@ -59,12 +62,23 @@ def train(data: Path, steps: int, out: Path, batch: int = 128, lr: float = 2e-3,
     vy = index[vy]
     net = build(types)
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=1e-4)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=steps, pct_start=0.05)
+    import math
+    if minutes:
+        steps = 10**9
+
+    def rate(frac: float) -> float:
+        if frac < 0.05:
+            return lr * (0.04 + 0.96 * frac / 0.05)
+        return lr * 0.5 * (1 + math.cos(math.pi * min(1.0, (frac - 0.05) / 0.95)))
     seen: list[Path] = []
     x = y = None
     log = []
     t0 = time.time()
     for step in range(steps):
+        frac = (time.time() - t0) / (60 * minutes) if minutes else step / steps
+        last = frac >= 1.0 or step + 1 == steps
+        for g in opt.param_groups:
+            g["lr"] = rate(frac)
         if step % 200 == 0:
             shards = sorted(data.glob("shard-*.npz"))
             if len(shards) > len(seen):
@@ -81,17 +95,18 @@ def train(data: Path, steps: int, out: Path, batch: int = 128, lr: float = 2e-3,
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
-        sched.step()
-        if (step + 1) % log_every == 0 or step + 1 == steps:
+        if (step + 1) % log_every == 0 or last:
             acc, top3 = evaluate(net, vx, vy)
-            log.append({"step": step + 1, "loss": float(loss), "val_acc": acc, "val_top3": top3,
+            log.append({"step": step + 1, "loss": float(loss.detach()), "lr": rate(frac), "val_acc": acc, "val_top3": top3,
                         "samples": int(len(y)), "seconds": round(time.time() - t0, 1)})
             print(json.dumps(log[-1]), flush=True)
-        if (step + 1) % save_every == 0 or step + 1 == steps:
+        if (step + 1) % save_every == 0 or last:
             save(net, out, {"steps": step + 1, "batch": batch, "lr": lr, "seed": seed,
                             "train_samples": int(len(y)), "val": log[-1] if log else {},
                             "command": "scripts/train_parts.sh"})
             (out.parent / "parts_log.json").write_text(json.dumps(log, indent=0))
+        if last:
+            break
     return log[-1]
 
 
@@ -123,12 +138,14 @@ def main(argv=None) -> None:
     t.add_argument("--batch", type=int, default=128)
     t.add_argument("--lr", type=float, default=2e-3)
     t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--minutes", type=float, default=None,
+                   help="schedule on wall time: end annealed after this many minutes")
     a = ap.parse_args(argv)
     if a.cmd == "gen":
         write_shards(a.out, a.seed, a.count)
     else:
         from .part_model import WEIGHTS
-        train(a.data, a.steps, a.out or WEIGHTS, a.batch, a.lr, a.seed)
+        train(a.data, a.steps, a.out or WEIGHTS, a.batch, a.lr, a.seed, minutes=a.minutes)
 
 
 if __name__ == "__main__":

@@ -26,6 +26,7 @@ from .hypothesis import ShapeHyp, free_slots, random_quaternion, quat_multiply, 
 from .hyprender import render_packed, window_renderer
 from .score import errors
 
+EXACT_TYPES = 2          # candidates of this many types or fewer: a program of just those
 BATCH = 96               # renders per GL batch (~60 ms at 48x48 here)
 STARTS_PER_TYPE = 6      # random rotations per type at the start
 JUMP = 0.1               # of rotation steps: a quarter or half turn instead
@@ -75,8 +76,10 @@ class Evaluator:
                  slots: int = 4):
         self.target, self.base, self.hsv_of = target, base_scene, hsv_of
         # one program family for the whole search (a key per batch would compile per batch);
-        # its types in blocks, so a scene's program holds only the blocks of its types
-        self.key = SlotProgramKey(tuple(sorted(types)), (0, 1, 2), max(1, slots), blocks=4)
+        # its types in blocks, so a scene's program holds only the blocks of its types, and
+        # one of EXACT_TYPES types or fewer a program of its own types
+        self.key = SlotProgramKey(tuple(sorted(types)), (0, 1, 2), max(1, slots), blocks=4,
+                                  exact_up_to=EXACT_TYPES)
         self.clock, self.cancel = clock, cancel
         self.on_batch = None            # called after every batch (progress)
 
