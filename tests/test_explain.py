@@ -196,3 +196,26 @@ def test_batched_quaternions_are_the_generators_bit_for_bit():
     from sdfcore.learn.explain.packed import quaternion_matrices
     q = np.random.default_rng(3).normal(size=(2000, 4))
     assert (quaternion_matrices(q) == np.array([quaternion_matrix(x) for x in q])).all()
+
+
+def test_a_grey_occluder_is_left_open_not_explained_by_extra_shapes(renderer):
+    from sdfcore.learn.explain.decompose import HIDDEN
+    from sdfcore.learn.predict import predict_image
+    sc = _scene([Shape.of(13, rotation=(25, 40, 10), slots={"a": 1.6}, hsv=_hsv(0.1))])
+    img = renderer.render(sc, 128, 128).colour.copy()
+    ys, xs = np.nonzero(img.astype(int).sum(-1) != img[0, 0].astype(int).sum())
+    y0, x0 = ys.min(), xs.min()
+    img[y0:y0 + 30, x0:x0 + 30] = 110                   # the occlusion stratum's grey patch
+    dec = _decompose_rgb(img)
+    assert len(dec.regions) == 1 and dec.flat
+    hidden = dec.labels == HIDDEN
+    assert 700 <= hidden.sum() <= 900                     # the patch, 30 x 30, less its corners
+    scene, info = predict_image(img, refine_seconds=2.0, renders=2500)
+    assert [s.index for s in scene.shapes] == [13]
+    assert info["silhouette_iou"] > 0.9                  # measured outside the patch
+
+
+def _decompose_rgb(img):
+    rgb = img.astype(np.float32) / 255
+    mask, method = object_mask(rgb, None)
+    return decompose_image(rgb, mask, method)

@@ -175,8 +175,10 @@ def predict_explain(image_path_or_array, *, refine_seconds=2.0, max_shapes=None,
         scene.shapes = scene.shapes[:max(1, int(max_shapes))]
     progress(0.92, "checking the silhouette")
     from .decode import iou, silhouette_like
+    from .explain.decompose import HIDDEN
     sil = silhouette_like(scene, mask)
-    sil_iou = iou(sil, mask)
+    seen = dec.labels != HIDDEN                 # an occluder's pixels say nothing either way
+    sil_iou = iou(sil & seen, mask & seen)
     explained = 1.0 - min(1.0, rep.err / max(1, rep.object_pixels)) if scene.shapes else 0.0
     confidence = float(np.clip(min(sil_iou, explained), 0, 1))
     low = confidence < LOW_CONFIDENCE

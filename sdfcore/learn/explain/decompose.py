@@ -24,6 +24,9 @@ from ..hues import MIN_SATURATION, MIN_VALUE, hue_clusters, hue_degrees
 
 
 DARK = 255                # label of object pixels whose hue cannot be read
+HIDDEN = 253              # ... of a flat grey patch: something in front that no shape explains
+GREY_SATURATION = 0.15    # no generated colour is this grey (blend bands are, but thin)
+HIDDEN_MIN = 0.03         # of the object: a smaller grey patch is a blend band or a highlight
 
 
 @dataclass
@@ -47,13 +50,13 @@ class Decomposition:
     def extent(self, label: int) -> np.ndarray:
         """A region's pixels with the DARK pixels nearest to it: where a shape explaining it
         starts (its lit pixels alone sit off-centre, towards the light)."""
-        known = (self.labels > 0) & (self.labels != DARK)
+        known = (self.labels > 0) & (self.labels != DARK) & (self.labels != HIDDEN)
         if not known.any():
-            return self.mask.copy()
+            return self.mask & (self.labels != HIDDEN)
         from scipy import ndimage
         _, (iy, ix) = ndimage.distance_transform_edt(~known, return_indices=True)
         nearest = self.labels[iy, ix]
-        return self.mask & (nearest == label)
+        return self.mask & (nearest == label) & (self.labels != HIDDEN)
 
     @property
     def hues(self) -> list[float]:
@@ -64,7 +67,7 @@ def _fill_unlabelled(labels: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """Object pixels without a label take the nearest labelled pixel's label."""
     from scipy import ndimage
     todo = mask & (labels == 0)
-    known = (labels > 0) & (labels != DARK)
+    known = (labels > 0) & (labels != DARK) & (labels != HIDDEN)
     if not todo.any() or not known.any():
         return labels
     _, (iy, ix) = ndimage.distance_transform_edt(~known, return_indices=True)
@@ -99,7 +102,25 @@ def label_by_hue(rgb: np.ndarray, mask: np.ndarray, centres_deg: list[float]) ->
     labels[readable] = 1 + np.argmin(d, 1)
     dark = mask & (mx <= MIN_VALUE)
     labels[dark] = DARK
+    labels[hidden_pixels(rgb, mask)] = HIDDEN
     return _fill_unlabelled(labels, mask)
+
+
+def hidden_pixels(rgb: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Object pixels of large, lit, grey patches (bool HxW): an occluder in front of the
+    object (every generated shape is saturated). Labelled as a region, a patch drew extra
+    shapes to explain it; here scoring leaves it open (the object may go on behind it)."""
+    from scipy import ndimage
+    mx, mn = rgb.max(-1), rgb.min(-1)
+    grey = mask & (mx > MIN_VALUE) & ((mx - mn) / np.maximum(mx, 1e-6) < GREY_SATURATION)
+    if grey.sum() < HIDDEN_MIN * mask.sum():
+        return np.zeros_like(mask)
+    grey = ndimage.binary_opening(grey, np.ones((3, 3), bool))    # thin blend bands go
+    lab, n = ndimage.label(grey)
+    if n == 0:
+        return grey
+    big = np.concatenate([[False], np.bincount(lab.ravel())[1:] >= HIDDEN_MIN * mask.sum()])
+    return big[lab]
 
 
 def decompose_image(rgb: np.ndarray, mask: np.ndarray, method: str = "") -> Decomposition:
@@ -108,10 +129,11 @@ def decompose_image(rgb: np.ndarray, mask: np.ndarray, method: str = "") -> Deco
     rgb = np.asarray(rgb, np.float32)
     mask = np.asarray(mask, bool)
     value = rgb.max(-1)
-    flat = flat_coloured(rgb, mask)
+    seen = mask & ~hidden_pixels(rgb, mask)     # a grey occluder does not make it a photo
+    flat = flat_coloured(rgb, seen)
     regions: list[Region] = []
     if flat:
-        clusters = hue_clusters(rgb, mask)
+        clusters = hue_clusters(rgb, seen)
         labels = label_by_hue(rgb, mask, [c.hue for c in clusters])
         mx, mn = rgb.max(-1), rgb.min(-1)
         sat = (mx - mn) / np.maximum(mx, 1e-6)
@@ -127,6 +149,7 @@ def decompose_image(rgb: np.ndarray, mask: np.ndarray, method: str = "") -> Deco
     for old, new in keep.items():
         relabel[old] = new
     relabel[DARK] = DARK
+    relabel[HIDDEN] = HIDDEN
     labels = relabel[np.clip(labels, 0, DARK)]
     for i, r in enumerate(regions, 1):
         r.label = i

@@ -215,7 +215,7 @@ def split_residuals(pool, ev, target, types, rng, z0, z_range, until, rep, prior
     rest; kept when the description length drops."""
     from scipy import ndimage
     from .score import Target
-    from .decompose import DARK
+    from .decompose import DARK, HIDDEN
     best = min(pool, key=lambda c: description_length(c, priors))
     for _ in range(MAX_SPLITS):
         left = until - ev.clock.now()
@@ -224,7 +224,7 @@ def split_residuals(pool, ev, target, types, rng, z0, z_range, until, rep, prior
         shown = ev.label_map(best)
         t = target.labels
         piece, label, size = None, 0, 0
-        for r in {int(v) for v in np.unique(t)} - {0, DARK}:
+        for r in {int(v) for v in np.unique(t)} - {0, DARK, HIDDEN}:
             lab, n = ndimage.label((t == r) & (shown != r))
             if n:
                 sizes = np.bincount(lab.ravel())[1:]

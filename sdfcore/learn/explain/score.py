@@ -6,7 +6,8 @@ hypothesis scene is rendered with its shape ids; each shape stands for a region,
 gives a label per pixel too. The error, in pixels of the tile:
 
 - silhouette: object pixels left uncovered and background pixels covered, weight 1;
-  (``DARK`` pixels, too dark to read a hue from, accept any shape)
+  (``DARK`` pixels, too dark to read a hue from, accept any shape; ``HIDDEN`` ones, a grey
+  occluder's, cost nothing either way)
 - regions: covered object pixels showing the wrong region, weight ``REGION_WEIGHT``;
 - shading: where the regions agree, the brightness difference times ``SHADE_WEIGHT`` (Lambert
   light makes brightness the cosine between normal and light: the shape's 3D form).
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .decompose import DARK, Decomposition
+from .decompose import DARK, HIDDEN, Decomposition
 from .hyprender import Window
 
 REGION_WEIGHT = 1.0
@@ -77,14 +78,15 @@ def errors(target: Target, colour: np.ndarray, ids: np.ndarray, region_of: np.nd
     """Error in tile pixels per hypothesis, (B,)."""
     lab = rendered_labels(ids, region_of)
     t = target.labels[None]
-    covered, obj = lab > 0, t > 0
+    open_ = t == HIDDEN                         # an occluder: covered or not, nothing known
+    covered, obj = (lab > 0) & ~open_, (t > 0) & ~open_
     if focus is not None:
         care = (t == 0) | (t == focus)
         obj = t == focus
         sil = ((covered != obj) & care).sum((1, 2))
         # covering another region is allowed (the shape may pass behind it) but not free:
         # a free pass made any larger shape hidden behind the others as good as the right one
-        sil = sil + OCCLUDED_WEIGHT * (covered & ~care & (t != DARK)).sum((1, 2))
+        sil = sil + OCCLUDED_WEIGHT * (covered & ~care & (t != DARK) & ~open_).sum((1, 2))
         agree = covered & obj
     else:
         sil = (covered != obj).sum((1, 2))
