@@ -133,16 +133,25 @@ def render_hypotheses(scenes: list[Scene], window: Window, res: int,
 
 
 def warm_up(types, slots: int = 4) -> None:
-    """Compile and JIT the one-type programs a search draws (llvmpipe compiles a program at
-    its first draw, tens of milliseconds each): once per process, before a budget counts."""
+    """Compile and JIT the programs a search draws (llvmpipe compiles a program at its first
+    draw, tens of milliseconds each): one per type, one per set of type blocks; once per
+    process, before a budget counts."""
+    import itertools
     from ...dataset.sampling import ORIGINAL_LIGHT
     from ...scene import Camera, Light
     from .hypothesis import ShapeHyp, sized_dims
     from .search import EXACT_TYPES
     base = Scene(camera=Camera(), light=Light(direction=ORIGINAL_LIGHT))
     z = float(np.linalg.norm(np.asarray(base.camera.position) - np.asarray(base.camera.target)))
-    scenes = [scene_of([ShapeHyp(t, 0.0, 0.0, z, np.array([1.0, 0, 0, 0]), sized_dims(t, 1.0))],
-                       base, lambda k: (0.0, 1.0, 1.0)) for t in types]
     key = SlotProgramKey(tuple(sorted(types)), (0, 1, 2), slots, blocks=4,
                          exact_up_to=EXACT_TYPES)
+    n = max(1, min(key.blocks, len(key.types) // 4))
+    blocks = [key.types[b::n] for b in range(n)]
+    sets = [(t,) for t in key.types] + [tuple(b[:2]) for b in blocks if len(b) > 1] + [
+        tuple(blocks[b][0] for b in combo) for k in range(2, min(n, slots) + 1)
+        for combo in itertools.combinations(range(n), k)]
+
+    def hyp(t):
+        return ShapeHyp(t, 0.0, 0.0, z, np.array([1.0, 0, 0, 0]), sized_dims(t, 1.0))
+    scenes = [scene_of([hyp(t) for t in ts], base, lambda k: (0.0, 1.0, 1.0)) for ts in sets]
     render_hypotheses(scenes, Window(0.0, 0.0, 0.5), 8, key)

@@ -26,7 +26,8 @@ from .hypothesis import ShapeHyp, free_slots, random_quaternion, quat_multiply, 
 from .hyprender import render_packed, window_renderer
 from .score import errors
 
-EXACT_TYPES = 2          # candidates of this many types or fewer: a program of just those
+EXACT_TYPES = 1          # candidates of this many types or fewer: a program of just those
+# (pairs would be 136 programs, each compiled mid-search at its first draw: budget overruns)
 BATCH = 96               # renders per GL batch (~60 ms at 48x48 here)
 STARTS_PER_TYPE = 6      # random rotations per type at the start
 JUMP = 0.1               # of rotation steps: a quarter or half turn instead
