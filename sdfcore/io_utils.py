@@ -8,16 +8,22 @@ from pathlib import Path
 
 
 @contextmanager
-def atomic_path(path: str | os.PathLike):
+def atomic_path(path: str | os.PathLike, label: str | None = None):
     """Yield a temporary path beside `path`; on success it replaces `path` in one rename.
 
     A full disk or any exception leaves the destination as it was and removes the temporary.
+    With a label the temporary says what it is and whose: ``.NAME.LABEL-PID-XXXX.partial``
+    (a process killed mid-write leaves it; the writer that owns the label can find and remove
+    it, see mesh.writers.remove_stale_temporaries).
     """
     path = Path(path)
     if not path.parent.exists():
         raise FileNotFoundError(f"folder {path.parent} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix,
-                               dir=path.parent)
+    if label:
+        prefix, suffix = f".{path.name}.{label}-{os.getpid()}-", ".partial"
+    else:
+        prefix, suffix = f".{path.name}.", ".tmp" + path.suffix
+    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=path.parent)
     os.close(fd)
     # mkstemp makes the file private; a saved file should get the permissions a plain open() gives
     umask = os.umask(0)

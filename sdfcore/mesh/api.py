@@ -16,8 +16,8 @@ from . import quality
 from .budget import check_mesh, check_occupancy
 from .grid import make_grid, scene_bounds
 from .sparse import marching_cubes_leaves, sparse_band
-from .writers import (check_destination, mesh_format, ply_point_cloud_bytes, to_trimesh,
-                      write_arrays, write_npy)
+from .writers import (TEMP_LABEL, check_destination, mesh_format, ply_point_cloud_bytes,
+                      remove_stale_temporaries, to_trimesh, write_arrays, write_npy)
 
 
 def build_band(*args, **kwargs):
@@ -176,7 +176,9 @@ def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=Fa
         if name == "glsl":
             field.tap = 0.05 * grid.voxel
         with stages.stage("estimate"):
-            estimate = check_mesh(field, grid, name, lambda h: _resolution_of(scene, bounds, h))
+            estimate = check_mesh(field, grid, name, lambda h: _resolution_of(scene, bounds, h),
+                                  lambda r: make_grid(scene, resolution=r, bounds=bounds,
+                                                      block=block))
         with (torch_threads(threads) if name == "torch" else nullcontext()):
             mesh, report = _build(field, scene, grid, triangles, sharp, measure, progress, cancel,
                                   cull, samples, stages, prune, compiled)
@@ -304,6 +306,7 @@ def export_mesh(scene: Scene, path, *, resolution=None, voxel=None, triangles=No
     """
     kind = mesh_format(path)
     check_destination(path)
+    remove_stale_temporaries(path)
     if report_path is not None:
         check_destination(report_path)
     mesh, report = build(scene, resolution=resolution, voxel=voxel, triangles=triangles,
@@ -355,8 +358,10 @@ def write_point_cloud(scene: Scene, path, *, points=100_000, resolution=None, vo
         _, colours, grad = field.attributes(pts, precise=False)
     normals = grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-12)
     check(cancel)
-    from ..io_utils import atomic_write_bytes
-    atomic_write_bytes(path, ply_point_cloud_bytes(pts, normals, colours))
+    from ..io_utils import atomic_path
+    remove_stale_temporaries(path)
+    with atomic_path(path, TEMP_LABEL) as tmp:
+        tmp.write_bytes(ply_point_cloud_bytes(pts, normals, colours))
     if progress:
         progress(1.0, "done")
     return {"path": str(path), "points": int(len(pts)), "voxel": grid.voxel}
@@ -388,6 +393,7 @@ def write_occupancy(scene: Scene, path, *, resolution=64, voxel=None, bounds=Non
                 progress(i / n[0], f"occupancy slab {i}/{n[0]}")
     meta = {"shape": [int(v) for v in n], "lo": grid.lo.tolist(), "voxel": grid.voxel,
             "convention": "occ[i,j,k] = inside at lo + ((i,j,k) + 0.5) * voxel"}
+    remove_stale_temporaries(path)
     write_npy(path, occ)
     atomic_write_text(str(path) + ".json", json.dumps(meta, indent=2) + "\n")
     if progress:

@@ -5,12 +5,16 @@ surface voxels are estimated from a coarse pass of centre tests (the band's own 
 cells of S voxels, at most ~110k of them: a few ms through either field). A kept cell holds about
 S² surface voxels on average (a band of kept cells is ~1.7 S thick around a surface cut by ~1.6
 voxels per voxel face of area), so triangles ~ 2 S² per kept cell: an overestimate for flat
-scenes, close for curved ones (bottle and README scene at 256: see tests/test_mesh_limits.py).
+scenes, close for curved ones (1.4-1.55x the actual count for the bottle, showcase and README scene at 256-512).
 
-Bytes per triangle were measured as peak resident memory over triangles (bench/mesh.py's peak
-column and runs of ``sdfnet export`` at 256-1024): the GL path ~330 B (leaf samples, the welding
-keys, vertices, colours, normals and the writer's chunk), the compiled path ~260 B plus its dense
-page table of one int32 per 4x4x4 voxels. An occupancy grid is one byte per cell.
+Bytes per estimated triangle were measured as peak resident memory (``/usr/bin/time %M``) of
+whole ``sdfnet export`` runs (bottle at 64-512, showcase at 384, the README scene at 512; OBJ
+and STL alike): the GL path 135-140 MB for the process (libraries, the context) plus 310-330 B
+per estimated triangle (the estimate runs 1.4-1.55x over the actual count: 440-480 B per actual
+triangle for the leaf samples, welding keys, vertices, colours, normals and a writer's chunk);
+the torch path ~400 MB (torch) plus 256-300 B, and its dense page table of one int32 per 4³
+voxels. The model then predicts 5-15 % above the measured peaks. An occupancy grid is one byte
+per cell.
 
 The budget is MemAvailable from /proc/meminfo (the OS's estimate of what can be allocated
 without swapping), or SDFNET_MEMORY_LIMIT_MB when that is set and smaller.
@@ -25,8 +29,9 @@ import numpy as np
 from ..scene import SceneError
 from .grid import Grid, cell_radius
 
-BYTES_PER_TRIANGLE = {"glsl": 330, "torch": 260}
-BASE_BYTES = 64 << 20          # the libraries, the context and small arrays
+BYTES_PER_TRIANGLE = {"glsl": 330, "torch": 300}     # per estimated triangle
+PROCESS_BYTES = {"glsl": 140 << 20, "torch": 400 << 20}   # the libraries, the context
+BASE_BYTES = 140 << 20         # without a mesh (an occupancy grid's process)
 COARSE_CELLS = 48              # coarse cells along the longest axis for the estimate
 
 
@@ -61,7 +66,7 @@ def estimate_triangles(field, grid: Grid) -> int:
 
 
 def mesh_bytes(triangles: int, grid: Grid, evaluator: str) -> int:
-    out = BASE_BYTES + BYTES_PER_TRIANGLE[evaluator] * triangles
+    out = PROCESS_BYTES[evaluator] + BYTES_PER_TRIANGLE[evaluator] * triangles
     if evaluator == "torch":               # band.py's dense page table, int32 per 4^3 voxels
         out += 4 * int(np.prod(np.asarray(grid.cells) // 4 + 1))
     return int(out)
@@ -71,23 +76,28 @@ def _mb(n: int) -> str:
     return f"{n / 2 ** 20:,.0f} MB"
 
 
-def check_mesh(field, grid: Grid, evaluator: str, resolution_of) -> dict:
+def check_mesh(field, grid: Grid, evaluator: str, resolution_of, grid_at) -> dict:
     """Refuse (MemoryBudgetError) before the work when the mesh will not fit; returns the
-    estimate. resolution_of(voxel) gives the longest side in cells, for the message."""
+    estimate. resolution_of(voxel): the longest side in cells, for the message; grid_at(res):
+    the grid at another resolution, to find the largest that fits by the same estimate."""
     triangles = estimate_triangles(field, grid)
     need, have = mesh_bytes(triangles, grid, evaluator), available_bytes()
     estimate = {"triangles": triangles, "bytes": need, "available_bytes": have}
     if need > have:
         res = resolution_of(grid.voxel)
-        # triangles grow with the square of the resolution (the page table with its cube)
-        fits = int(res * math.sqrt(max(have - BASE_BYTES, 0) / max(need - BASE_BYTES, 1)))
-        while fits > 4 and mesh_bytes(int(triangles * (fits / res) ** 2),
-                                      _scaled(grid, res / fits), evaluator) > have:
-            fits = int(fits * 0.95)
+        base = PROCESS_BYTES[evaluator]
+        # triangles grow with the square of the resolution: a first guess, then the very
+        # estimate this check makes, stepped down until it passes (a few ms a step)
+        fits = int(res * math.sqrt(max(have - base, 0) / max(need - base, 1)))
+        while fits > 4:
+            g = grid_at(fits)
+            if mesh_bytes(estimate_triangles(field, g), g, evaluator) <= have:
+                break
+            fits = max(4, min(fits - 1, int(fits * 0.97)))
         raise MemoryBudgetError(
             f"this export needs about {_mb(need)} (~{triangles:,} triangles at resolution "
             f"{res}) but {_mb(have)} is free; the largest resolution that fits is about "
-            f"{max(fits, 4)} (--resolution {max(fits, 4)})")
+            f"{fits} (--resolution {fits})")
     return estimate
 
 
@@ -100,9 +110,3 @@ def check_occupancy(grid: Grid, resolution: int) -> None:
             f"an occupancy grid of {' x '.join(str(int(c)) for c in grid.cells)} needs about "
             f"{_mb(need)} but {_mb(have)} is free; the largest resolution that fits is about "
             f"{max(fits, 4)} (--resolution {max(fits, 4)})")
-
-
-def _scaled(grid: Grid, factor: float) -> Grid:
-    """The grid with `factor` times the voxel (for the page table's size at a resolution)."""
-    blocks = tuple(max(1, int(math.ceil(b / factor))) for b in grid.blocks)
-    return Grid(lo=grid.lo, voxel=grid.voxel * factor, blocks=blocks, block=grid.block)

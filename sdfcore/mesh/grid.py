@@ -10,7 +10,8 @@ from ..scene import BLEND_SCALE, Op, Scene, SceneError
 
 DEFAULT_RESOLUTION = 128
 SLACK = 1.02           # 2 % more than the half-diagonal, for smooth blends' Lipschitz excess
-MAX_CELLS = 4096          # per axis; beyond this the keys of the welder would overflow anyway
+MAX_CELLS = 4096          # the largest resolution (cells along the longest side of the box);
+#                           the memory check (budget.py) refuses far smaller ones on most machines
 
 
 def cell_radius(size: float, h: float) -> float:
@@ -87,23 +88,26 @@ def make_grid(scene: Scene, resolution=None, voxel=None, bounds=None, block: int
     else:
         lo, hi = scene_bounds(scene)
     size = hi - lo
+    if voxel is not None:
+        voxel = float(voxel)
+        if not (math.isfinite(voxel) and voxel > 0):
+            raise ValueError(f"voxel size must be a positive number, got {voxel}")
+        # the limit is on the resolution a voxel means, as for --resolution; the margins and
+        # block padding below may add up to 2 * margin + block - 1 cells beyond it
+        implied = int(math.ceil(float(size.max()) / voxel - 1e-9))
+        if implied > MAX_CELLS:
+            raise ValueError(f"voxel {voxel:g} gives {implied} cells along the longest side "
+                             f"(at most {MAX_CELLS}, as --resolution); use a larger voxel")
     if voxel is None:
         resolution = DEFAULT_RESOLUTION if resolution is None else int(resolution)
         if not 4 <= resolution <= MAX_CELLS:
             raise ValueError(f"resolution {resolution} outside [4, {MAX_CELLS}]")
         voxel = float(size.max()) / resolution
-    else:
-        voxel = float(voxel)
-        if not (math.isfinite(voxel) and voxel > 0):
-            raise ValueError(f"voxel size must be a positive number, got {voxel}")
     if bounds is None:                 # room so that no surface touches the grid's faces
         lo, hi = lo - margin_voxels * voxel, hi + margin_voxels * voxel
         size = hi - lo
     cells = np.maximum(np.ceil(size / voxel - 1e-9).astype(int), 1)
     blocks = tuple(int(b) for b in -(-cells // block))
-    if max(blocks) * block > MAX_CELLS:
-        raise ValueError(f"voxel {voxel:g} needs {max(cells)} cells along an axis "
-                         f"(at most {MAX_CELLS}); use a larger voxel")
     # centre the padded grid on the requested box
     pad = (np.asarray(blocks) * block - size / voxel) * voxel / 2
     return Grid(lo=lo - pad, voxel=voxel, blocks=blocks, block=block)

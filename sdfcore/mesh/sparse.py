@@ -123,8 +123,10 @@ def marching_cubes_leaves(band: Leaves, progress=None, cancel=None):
     # one vertex per cut grid edge, keyed by (sample at its lower end, axis)
     vi, e = np.nonzero(tb.cut[case])
     s = np.asarray(grid.cells, np.int64) + 1
-    lower = vox[vi] + mc.CORNERS[mc.EDGE_LO[e]]
-    key = ((lower[:, 0] * s[1] + lower[:, 1]) * s[2] + lower[:, 2]) * 3 + mc.EDGE_AXIS[e]
+    stride = np.array([s[1] * s[2], s[2], 1])
+    lower = vox[:, 0] * stride[0] + vox[:, 1] * stride[1] + vox[:, 2]   # numpy's int matmul is slow
+    edge_key = (mc.CORNERS[mc.EDGE_LO] @ stride) * 3 + mc.EDGE_AXIS   # per edge, from corner 0
+    key = lower[vi] * 3 + edge_key[e]
     _, first, vertex = np.unique(key, return_index=True, return_inverse=True)
     fi, fe = vi[first], e[first]
     v0 = cv[fi, mc.EDGE_LO[fe]].astype(np.float64)
@@ -134,7 +136,7 @@ def marching_cubes_leaves(band: Leaves, progress=None, cancel=None):
     x[np.arange(len(fe)), mc.EDGE_AXIS[fe]] += t
     coords = np.asarray(grid.lo, np.float64) + x * float(grid.voxel)
     base = key[first] // 3               # the lower sample; the upper is one step along axis
-    step = np.array([s[1] * s[2], s[2], 1])[mc.EDGE_AXIS[fe]]
+    step = stride[mc.EDGE_AXIS[fe]]
     on_sample = np.where(t == 0.0, base, np.where(t == 1.0, base + step, -1))
     ids = np.full((len(vox), 13), -1, np.int64)
     ids[vi, e] = vertex.reshape(-1)
@@ -150,10 +152,10 @@ def marching_cubes_leaves(band: Leaves, progress=None, cancel=None):
         on_sample = np.concatenate([on_sample, np.full(len(centred), -1)])
     check(cancel)
     count = tb.count[row].astype(np.int64)
-    width = tb.edges.shape[1] // 3
-    slots = np.take_along_axis(ids, tb.edges[row].astype(np.int64), 1).reshape(-1, width, 3)
-    used = np.arange(width)[None] < count[:, None]
-    faces = slots[used]
+    # the used table slots only (3 per triangle), not the table's full width per voxel
+    owner = np.repeat(np.arange(len(vox)), 3 * count)
+    slot = np.arange(len(owner)) - np.repeat(np.cumsum(3 * count) - 3 * count, 3 * count)
+    faces = ids[owner, tb.edges[row[owner], slot]].reshape(-1, 3)
     face_voxel = np.repeat(vox, count, axis=0)
     merged = np.flatnonzero(on_sample >= 0)
     if len(merged):

@@ -27,6 +27,52 @@ def mesh_format(path) -> str:
     return MESH_FORMATS[suffix]
 
 
+TEMP_LABEL = "sdfnet-export"    # in the name of every temporary an export writes
+LEGACY_STALE_S = 600            # an unlabelled temporary (before the label) this old is stale
+
+
+def remove_stale_temporaries(path) -> list[Path]:
+    """Remove the temporaries earlier exports to `path` left (killed mid-write): labelled ones
+    whose process is gone, and unlabelled ones of the old pattern (``.NAME.XXXX.tmp.EXT``)
+    untouched for LEGACY_STALE_S. Returns what was removed."""
+    import os
+    import time
+    path = Path(path)
+    removed = []
+    for tmp in path.parent.glob(f".{glob_escape(path.name)}.{TEMP_LABEL}-*.partial"):
+        pid = tmp.name[len(path.name) + len(TEMP_LABEL) + 3:].split("-", 1)[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            removed.append(tmp)
+    for tmp in path.parent.glob(f".{glob_escape(path.name)}.*.tmp{glob_escape(path.suffix)}"):
+        try:
+            if time.time() - tmp.stat().st_mtime > LEGACY_STALE_S:
+                removed.append(tmp)
+        except OSError:
+            pass
+    for tmp in removed:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+    return removed
+
+
+def glob_escape(name: str) -> str:
+    import glob
+    return glob.escape(name)
+
+
+def _alive(pid: int) -> bool:
+    import os
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:       # someone else's process: alive
+        return True
+    return True
+
+
 def check_destination(path) -> Path:
     """Fail before any work if `path` cannot be written."""
     path = Path(path)
@@ -66,7 +112,7 @@ def write_arrays(path, vertices, faces, normals=None, colours=None) -> None:
     n = None if normals is None else np.asarray(normals, np.float32).reshape(-1, 3)
     rgb = None if colours is None else _bytes(colours)
     writer = {"obj": _obj, "ply": _ply, "stl": _stl, "glb": _glb}[kind]
-    with atomic_path(check_destination(path)) as tmp:
+    with atomic_path(check_destination(path), TEMP_LABEL) as tmp:
         with open(tmp, "wb") as out:
             for chunk in writer(v, f, n, rgb):
                 out.write(chunk)
@@ -265,6 +311,6 @@ def write_npy(path, array) -> None:
     path = check_destination(path)
     if path.suffix.lower() != ".npy":
         raise ValueError(f"an occupancy grid is written as .npy, got {path.name}")
-    with atomic_path(path) as tmp:
+    with atomic_path(path, TEMP_LABEL) as tmp:
         with open(tmp, "wb") as f:
             np.save(f, array)
