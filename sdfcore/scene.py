@@ -283,7 +283,17 @@ def validate_settings(st: RenderSettings) -> None:
     _check_vec(st.sky_top, 0.0, 1.0, "sky colour (top)")
 
 
+def _whole_number(v) -> bool:
+    return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+
+
 def validate_shape(s: Shape, row: int | None = None) -> None:
+    # the index and the operation pick code: 1.5 is neither primitive 1 nor 2 (found by the fuzz
+    # test, tests/test_fuzz_values.py: the writer then produced a CSV its reader refused)
+    if not _whole_number(s.index):
+        raise SceneError(f"shape index {s.index!r} is not a whole number", row, "shape")
+    if not _whole_number(s.op):
+        raise SceneError(f"operation {s.op!r} is not a whole number", row, "operation")
     try:
         p = prims.get(s.index)
     except KeyError as e:
