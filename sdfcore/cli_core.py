@@ -123,15 +123,15 @@ def _jobs(args):
     """(output path, scene) pairs, lazily: --all streams the file, so a big CSV is never held
     whole (issue 13 item 2); names and every row are checked before the first render."""
     from . import csvio
-    from .deferred_codegen import check_render_size
+    from .deferred_codegen import DEFERRED_MAX_SHAPES, check_render_size
     from .outputs import image_outputs
     if not args.all:
-        scene = csvio.read_scene(args.scene, args.image, legacy_subtract=args.legacy_subtract)
+        scene = csvio.read_scene(args.scene, args.image, legacy_subtract=args.legacy_subtract,
+                                 max_rows=DEFERRED_MAX_SHAPES)
         check_render_size(scene)
         return [scene.name], iter([(Path(args.output), scene)])
-    counts = csvio.scan(args.scene, legacy_subtract=args.legacy_subtract)
-    for name, rows in counts.items():
-        check_render_size(None, rows, name)
+    counts = csvio.scan(args.scene, legacy_subtract=args.legacy_subtract,
+                        max_rows=DEFERRED_MAX_SHAPES)
     paths = image_outputs(counts, args.output)
     streamed = csvio.iter_scenes(args.scene, counts, legacy_subtract=args.legacy_subtract)
     return list(counts), ((paths[name], scene) for name, scene in streamed)

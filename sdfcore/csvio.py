@@ -165,7 +165,7 @@ def _open(lines, source: str):
     return layout, enumerate(rows, start=1)
 
 
-def _collect(lines, source: str, legacy_subtract: bool, wanted=None):
+def _collect(lines, source: str, legacy_subtract: bool, wanted=None, max_rows=None):
     """(scenes, names): scenes by filename, in order of first appearance. `wanted(name, ordinal)` (ordinal: the
     image's 0-based position) says whether an image's rows become shapes: the others are only
     split into fields, so picking one image of a big file builds only its shapes (item 2)."""
@@ -190,6 +190,9 @@ def _collect(lines, source: str, legacy_subtract: bool, wanted=None):
             if camera is not None:
                 scene.camera = camera
         scene.shapes.append(shape)
+        if max_rows is not None and len(scene.shapes) > max_rows:
+            raise SceneError(f"image '{name}' has more than {max_rows} rows; "
+                             f"the renderer draws at most {max_rows} shapes")
     if not any_row:
         raise SceneError(f"{source} has a header but no rows")
     return scenes, list(seen)
@@ -221,17 +224,20 @@ def read_scenes(path, legacy_subtract: bool = False) -> dict[str, Scene]:
         return _collect(f, str(path), legacy_subtract)[0]
 
 
-def read_scene(path, image: str | int | None = None, legacy_subtract: bool = False) -> Scene:
+def read_scene(path, image: str | int | None = None, legacy_subtract: bool = False,
+               max_rows: int | None = None) -> Scene:
     """One image's scene: by filename, by position, or the only/first one when `image` is None
     (as `pick` selects). Streams the file and builds only the candidates' shapes: the image so
-    named and, for a digit string, the image at that position (a name wins, as in pick)."""
+    named and, for a digit string, the image at that position (a name wins, as in pick).
+    `max_rows`: refuse an image of more rows as soon as its next row is read (the renderer's
+    limit, so 100,000 rows are refused without building them)."""
     key = None if image is None else str(image)
     k = int(key) if key is not None and key.isdigit() else (0 if key is None else None)
 
     def wanted(name: str, ordinal: int) -> bool:
         return ordinal == k or (key is not None and name == key and not isinstance(image, int))
     with _lines(path) as f:
-        scenes, names = _collect(f, str(path), legacy_subtract, wanted)
+        scenes, names = _collect(f, str(path), legacy_subtract, wanted, max_rows)
     if key is not None and not isinstance(image, int) and key in scenes:
         return scenes[key]
     if k is not None and k < len(names):
@@ -239,9 +245,10 @@ def read_scene(path, image: str | int | None = None, legacy_subtract: bool = Fal
     return pick(dict.fromkeys(names), image, path)      # raises the usual message
 
 
-def scan(path, legacy_subtract: bool = False) -> dict[str, int]:
+def scan(path, legacy_subtract: bool = False, max_rows: int | None = None) -> dict[str, int]:
     """Rows per image, in order of first appearance, every row parsed and checked but nothing
-    kept: a whole file is refused before any work on it starts, in memory of its names alone."""
+    kept: a whole file is refused before any work on it starts, in memory of its names alone.
+    `max_rows`: as read_scene's, for every image."""
     counts: dict[str, int] = {}
     with _lines(path) as f:
         layout, rows = _open(f, str(path))
@@ -252,6 +259,9 @@ def scan(path, legacy_subtract: bool = False) -> dict[str, int]:
             if name not in counts:
                 layout.camera(r, row)
             counts[name] = counts.get(name, 0) + 1
+            if max_rows is not None and counts[name] > max_rows:
+                raise SceneError(f"image '{name}' has more than {max_rows} rows; "
+                                 f"the renderer draws at most {max_rows} shapes")
     if not counts:
         raise SceneError(f"{path} has a header but no rows")
     return counts

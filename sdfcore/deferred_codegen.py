@@ -385,15 +385,11 @@ def render_size_error(n_visible: int, deferred: bool) -> str | None:
             "(smooth blends, intersections, subtractions, unbounded shapes)")
 
 
-def check_render_size(scene: Scene | None, rows: int | None = None, name: str = "") -> None:
-    """SceneError when `scene` (or an image of `rows` rows, before its shapes are built) is
-    beyond what the renderer draws; the same check for the CLI, the dataset and the editor."""
+def check_render_size(scene: Scene) -> None:
+    """SceneError when `scene` is beyond what the renderer draws, with the numbers; one check
+    for the CLI and the editor (the CSV reader's max_rows refuses huge images before their
+    shapes are built)."""
     from .scene import SceneError
-    if scene is None:
-        if rows is not None and rows > DEFERRED_MAX_SHAPES:
-            raise SceneError(f"image '{name}' has {rows} rows; the renderer draws at most "
-                             f"{DEFERRED_MAX_SHAPES} shapes")
-        return
     shapes = scene.visible_shapes()
     deferred = all(s.op == Op.UNION and s.blend == 0 and math.isfinite(s.bounding_sphere()[1])
                    for s in shapes)

@@ -323,6 +323,12 @@ def validate_shape(s: Shape, row: int | None = None) -> None:
         if not slot.lo <= v <= slot.hi:
             raise SceneError(f"{p.name} {slot.label} = {v} outside [{slot.lo}, {slot.hi}]",
                              row, slot.key)
+    # slots the primitive does not read still travel to the GPU as float32: 3.4e38 there is inf
+    # (found by tests/test_fuzz_values.py)
+    used = {slot.index for slot in p.slots}
+    for k, (key, v) in enumerate(zip(prims.SLOT_KEYS, s.dims)):
+        if k not in used:
+            check_value(v, -WORLD_SIZE, WORLD_SIZE, f"unused slot {key}", row, key)
 
 
 def _finite(v, row, column) -> None:

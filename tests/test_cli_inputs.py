@@ -176,7 +176,7 @@ def spheres(n: int, blend: float = 0.0, op: Op = Op.UNION) -> Scene:
 
 
 @pytest.mark.parametrize("scene, said", [
-    (spheres(449), "449 visible shapes: the renderer draws at most 448 when all are hard unions"),
+    (spheres(449), "image 'big.png' has more than 448 rows; the renderer draws at most 448"),
     (spheres(129, blend=0.1), "129 visible shapes"),
     (spheres(129, op=Op.SUBTRACT), "at most 448 when all are hard unions of bounded shapes, 128 otherwise"),
 ])
@@ -190,14 +190,30 @@ def test_render_all_refuses_an_image_of_too_many_rows_before_building_it(tmp_pat
     scenes = {"small.png": spheres(3), "huge.png": spheres(5000)}
     csv = write_csv(tmp_path / "s.csv", scenes)
     assert main(["render", csv, "--all", "-o", str(tmp_path / "out"), "--size", "16x16"]) == 2
-    assert "image 'huge.png' has 5000 rows; the renderer draws at most 448" in one_line_error(capsys)
+    assert "image 'huge.png' has more than 448 rows; the renderer draws at most 448 shapes" \
+        in one_line_error(capsys)
     assert not (tmp_path / "out" / "small.png").exists()
+    assert main(["render", csv, "--image", "huge.png", "-o", str(tmp_path / "x.png")]) == 2
+    assert "image 'huge.png' has more than 448 rows" in one_line_error(capsys)
+
+
+def test_reading_stops_at_the_row_past_the_limit(tmp_path, monkeypatch):
+    csv = write_csv(tmp_path / "s.csv", {"huge.png": spheres(5000)})
+    built = []
+    real = csvio.validate_shape
+    monkeypatch.setattr(csvio, "validate_shape", lambda s, row=None: (built.append(row), real(s, row)))
+    with pytest.raises(csvio.SceneError, match="more than 448 rows"):
+        csvio.read_scene(csv, max_rows=448)
+    assert len(built) == 449                     # not 5000 shapes built to learn the count
 
 
 def test_the_largest_scenes_of_each_path_still_render(renderer):
     from sdfcore.deferred_codegen import check_render_size
     for scene in (spheres(448), spheres(128, blend=0.1)):
         check_render_size(scene)                 # no error at the limits themselves
+    with pytest.raises(csvio.SceneError, match="449 visible shapes: the renderer draws at most "
+                       "448 when all are hard unions"):
+        check_render_size(spheres(449))
     res = renderer.render(spheres(448), 64, 32)
     assert renderer.last_pipeline == "deferred" and res.mask.sum() > 20
 
