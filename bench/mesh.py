@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from sdfcore.scene import Op, Scene, Shape  # noqa: E402
 
@@ -92,6 +93,9 @@ def ours(scene, resolution, **options):
     from sdfcore.mesh.api import build
     with PeakRSS() as mem:
         t, c = time.perf_counter(), time.process_time()
+        # the torch field and the compiled band: what this table has always measured (the
+        # GLSL path's figures are whole processes: --whole)
+        options = {"evaluator": "torch", **options}
         mesh, report = build(scene, resolution=resolution, measure=False, **options)
         seconds = time.perf_counter() - t
     report["cpu_total"] = time.process_time() - c
@@ -217,16 +221,25 @@ def machine() -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="64 and 128 only")
+    ap.add_argument("--whole", action="store_true",
+                    help="only the whole-process rows (bench/mesh_whole.py): sdfnet export "
+                         "against fogleman/sdf's script, every example at the default resolution")
+    ap.add_argument("--fogleman", help="a checkout of fogleman/sdf (default: $FOGLEMAN_SDF)")
+    ap.add_argument("--runs", type=int, default=5, help="processes per whole-process row")
     ap.add_argument("--chart", default=str(Path(__file__).resolve().parents[1] / "docs" /
                                            "mesh_bench.png"))
     args = ap.parse_args(argv)
+    print(f"machine: {machine()}")
+    if args.whole:
+        import mesh_whole
+        mesh_whole.main(args.fogleman, args.runs)
+        return 0
     plan = {"sphere": [64, 128, 256, 512], "bottle": [64, 128, 256],
             "readme": [64, 128, 256, 512], "blend32": [64, 128, 256]}
     dense_max = {"sphere": 512, "bottle": 256, "readme": 256, "blend32": 256}
     old_max = {"sphere": 256, "bottle": 256, "readme": 256, "blend32": 256}
     if args.quick:
         plan = {k: [64, 128] for k in plan}
-    print(f"machine: {machine()}")
     all_scenes = scenes()
     ours(all_scenes["sphere"], 32)           # warm up imports and torch kernels
     old_cases = [(all_scenes[n], r) for n, rs in plan.items() for r in rs if r <= old_max[n]]
@@ -328,9 +341,9 @@ from sdfcore.mesh.api import build
 from sdfcore.scene import Scene, Shape
 scene = Scene([Shape.of(2, slots={"a": 1.0})], name="sphere")
 t2 = time.perf_counter()
-build(scene, resolution=32, measure=False)
+build(scene, resolution=32, measure=False, evaluator="torch")
 t3 = time.perf_counter()
-build(scene, resolution=32, measure=False)
+build(scene, resolution=32, measure=False, evaluator="torch")
 t4 = time.perf_counter()
 print(f"{t1 - t0:.3f} {t3 - t2:.3f} {t4 - t3:.3f}")
 """
@@ -364,7 +377,7 @@ def jit_cost():
 def report_cost(scene, resolution):
     """What the quality report adds to an export (it is not part of the mesh's time)."""
     from sdfcore.mesh.api import build
-    _, rep = build(scene, resolution=resolution, measure=True)
+    _, rep = build(scene, resolution=resolution, measure=True, evaluator="torch")
     cpu = rep["cpu_s"]
     parts = ", ".join(f"{k} {cpu[k]:.2f}" for k in ("band", "extract", "attributes", "truth",
                                                      "topology", "quality") if k in cpu)

@@ -144,3 +144,23 @@ def test_sdfnet_export_never_imports_torch(tmp_path):
     assert out.returncode == 0, out.stderr
     assert "LOADED [] 0" in out.stdout, out.stdout
     assert (tmp_path / "b.obj").stat().st_size > 100_000
+
+
+def test_exports_on_job_threads_leave_the_viewports_context_current(renderer, tmp_path):
+    """The editor exports on its job runner's threads while its own context draws: each export
+    makes the mesh context current only for its calls, so a second job on another thread can
+    use it, and the renderer's context in the calling thread is current again afterwards."""
+    import threading
+
+    from sdfcore.mesh import export_mesh
+    scene = random_csg(1)
+    before = renderer.render(scene, 48, 48).colour
+    results = []
+    for k in range(2):
+        t = threading.Thread(target=lambda k=k: results.append(
+            export_mesh(scene, tmp_path / f"t{k}.glb", resolution=24)))
+        t.start()
+        t.join()
+    assert [r["evaluator"] for r in results] == ["glsl", "glsl"]
+    export_mesh(scene, tmp_path / "main.glb", resolution=24)       # on the renderer's thread
+    assert np.array_equal(renderer.render(scene, 48, 48).colour, before)

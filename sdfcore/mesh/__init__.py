@@ -1,11 +1,14 @@
 """Mesh export: narrow-band marching cubes (or dual contouring for sharp edges) straight from the
-torch evaluator, welded and coloured, with a quality report against the analytic SDF.
+viewport's generated GLSL (or the torch evaluator, its twin), welded and coloured, with a quality
+report against the analytic SDF.
 
     from sdfcore.mesh import export_mesh, mesh_scene, write_point_cloud, write_occupancy
     report = export_mesh(scene, "bottle.glb", resolution=256, triangles=20000)
 
-Modules: ``grid`` (bounds and voxels), ``field`` (evaluation and per-box culling), ``band``
-(coarse-to-fine narrow band), ``extract`` (marching cubes + welding), ``dual`` (dual contouring),
+Modules: ``grid`` (bounds and voxels), ``gl_field`` (the GLSL field), ``sparse`` (its band and
+marching cubes, numpy), ``field`` (the torch field, per-box culling), ``band`` (the compiled
+coarse-to-fine narrow band), ``extract`` (compiled marching cubes), ``dual`` (dual contouring),
+``budget`` (memory predicted before the work),
 ``quality`` (Hausdorff / Chamfer), ``writers`` (files), ``api`` (the entry points), ``cli``.
 Heavy libraries load only when a function runs, so importing this package is cheap.
 """
@@ -17,10 +20,11 @@ MESH_FORMATS = (".obj", ".ply", ".stl", ".glb")
 
 
 def export_mesh(scene, path, *, resolution=None, voxel=None, triangles=None, sharp=False,
-                bounds=None, report_path=None, progress=None, cancel=None) -> dict:
+                bounds=None, report_path=None, progress=None, cancel=None, measure=True) -> dict:
     from .api import export_mesh as run
     return run(scene, path, resolution=resolution, voxel=voxel, triangles=triangles, sharp=sharp,
-               bounds=bounds, report_path=report_path, progress=progress, cancel=cancel)
+               bounds=bounds, report_path=report_path, progress=progress, cancel=cancel,
+               measure=measure)
 
 
 export_mesh.__doc__ = """Mesh `scene` and write `path` (.obj/.ply/.stl/.glb); returns the quality report

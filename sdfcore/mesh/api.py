@@ -157,9 +157,10 @@ def _load_kernels(field) -> None:
 def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=False,
           bounds=None, measure=True, progress=None, cancel=None, block=BLOCK, cull=True,
           threads=1, samples=QUALITY_SAMPLES, prune=True, workers=None, evaluator=None,
-          compiled=None):
+          compiled=None, distances=True):
     """(MeshData, report dict). The steps and their timings are in the report; with
-    measure=False the report has counts and timings only (no topology, no distances).
+    measure=False the report has counts and timings only (no topology, no distances);
+    distances=False keeps the topology and leaves the distances out.
     evaluator: "glsl" (default) or "torch"; compiled: the numba band (default: with torch, and
     for --sharp); threads: torch's intra-op threads; workers: torch evaluation threads."""
     t_import = time.perf_counter()
@@ -181,7 +182,7 @@ def build(scene: Scene, *, resolution=None, voxel=None, triangles=None, sharp=Fa
                                                       block=block))
         with (torch_threads(threads) if name == "torch" else nullcontext()):
             mesh, report = _build(field, scene, grid, triangles, sharp, measure, progress, cancel,
-                                  cull, samples, stages, prune, compiled)
+                                  cull, samples, stages, prune, compiled, distances)
         report["evaluator"] = name
         report["memory_estimate"] = estimate
         return mesh, report
@@ -196,7 +197,7 @@ def _resolution_of(scene, bounds, voxel) -> int:
 
 
 def _build(field, scene, grid, triangles, sharp, measure, progress, cancel, cull, samples,
-           stages, prune, compiled):
+           stages, prune, compiled, distances=True):
     _stage(progress, cancel, 0.0, "narrow band")
     face_voxel = None
     with stages.stage("band"):
@@ -224,7 +225,9 @@ def _build(field, scene, grid, triangles, sharp, measure, progress, cancel, cull
               "samples_evaluated": int(band.samples), "dense_samples": grid.dense_samples(),
               "shapes_per_sample": band.mean_shapes}
     truth = None
-    if measure:
+    if measure and not distances:
+        report["unmeasured"] = ["distances to the true surface (not asked for)"]
+    if measure and distances:
         _stage(progress, cancel, 0.6, "true-surface samples")
         with stages.stage("truth"):
             truth = _measured(report, lambda: quality.true_surface(field, band.voxels, grid,
@@ -298,11 +301,14 @@ def mesh_scene(scene: Scene, *, resolution=None, voxel=None, triangles=None, sha
 
 
 def export_mesh(scene: Scene, path, *, resolution=None, voxel=None, triangles=None, sharp=False,
-                bounds=None, report_path=None, progress=None, cancel=None) -> dict:
+                bounds=None, report_path=None, progress=None, cancel=None,
+                measure: bool = True) -> dict:
     """Mesh `scene` and write it to `path` (.obj, .ply, .stl, .glb); returns the quality report.
 
     Raises ``jobs.Cancelled`` (writing nothing) when `cancel` is set, SceneError for an empty or
     unbounded scene (give `bounds`), ValueError / OSError for a bad path or format.
+    measure=False skips the distances to the true surface (Hausdorff, Chamfer: a quarter of a
+    large export's time); counts and watertightness are still reported.
     """
     kind = mesh_format(path)
     check_destination(path)
@@ -311,7 +317,7 @@ def export_mesh(scene: Scene, path, *, resolution=None, voxel=None, triangles=No
         check_destination(report_path)
     mesh, report = build(scene, resolution=resolution, voxel=voxel, triangles=triangles,
                          sharp=sharp, bounds=bounds, measure=True, progress=progress,
-                         cancel=cancel)
+                         cancel=cancel, distances=measure)
     _stage(progress, cancel, 0.95, f"writing {Path(path).name}")
     t = time.perf_counter()
     write_arrays(path, mesh.vertices, mesh.faces, mesh.vertex_normals, mesh.colours)

@@ -28,6 +28,9 @@ def register(sub) -> None:
                         "unbounded scenes)")
     p.add_argument("--report", nargs="?", const="", metavar="PATH",
                    help="write the quality report as JSON (default OUT.report.json)")
+    p.add_argument("--no-distances", action="store_true",
+                   help="skip the Hausdorff / Chamfer measurement against the SDF (about a "
+                        "quarter of a large export's time); topology is still checked")
     p.add_argument("--points", type=int, metavar="N",
                    help="write N surface points with normals and colours (PLY) instead of a mesh")
     p.add_argument("--legacy-subtract", action="store_true",
@@ -82,7 +85,8 @@ def cmd_export(args) -> int:
             report_path = Path(args.report) if args.report else out.with_suffix(".report.json")
         r = export_mesh(scene, out, resolution=args.resolution, voxel=args.voxel,
                         triangles=args.triangles, sharp=args.sharp, bounds=bounds,
-                        report_path=report_path, progress=progress)
+                        report_path=report_path, progress=progress,
+                        measure=not args.no_distances)
     except (ValueError, Cancelled) as e:     # SceneError is a ValueError
         sys.stderr.write("\n")
         print(f"sdfnet export: {e}", file=sys.stderr)

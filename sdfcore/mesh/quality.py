@@ -22,12 +22,20 @@ def topology(vertices: np.ndarray, faces: np.ndarray) -> dict:
     f = np.ascontiguousarray(faces, np.int64).reshape(-1, 3)
     n = max(len(v), 1)
     src, dst = f.reshape(-1), f[:, [1, 2, 0]].reshape(-1)
-    directed = np.sort(src * n + dst)
-    consistent = not np.any(directed[1:] == directed[:-1])   # each directed edge used once
-    both = np.sort(np.minimum(src, dst) * n + np.maximum(src, dst))
-    # watertight: the undirected keys come in runs of exactly two
-    watertight = (len(both) % 2 == 0 and np.array_equal(both[0::2], both[1::2])
-                  and not np.any(both[2::2] == both[1:-1:2]))
+    # one sort decides the usual case: undirected key and direction bit; a closed, consistent
+    # mesh gives runs of exactly two keys per edge, one in each direction
+    edge = (np.minimum(src, dst) * n + np.maximum(src, dst)) * 2 + (src > dst)
+    edge.sort()
+    if (len(edge) % 2 == 0 and np.array_equal(edge[0::2] + 1, edge[1::2])
+            and not np.any(edge[0::2] & 1) and not np.any(edge[2::2] >> 1 == edge[1:-1:2] >> 1)):
+        watertight = consistent = True
+    else:
+        directed = np.sort(src * n + dst)
+        consistent = not np.any(directed[1:] == directed[:-1])   # each directed edge once
+        both = edge >> 1
+        # watertight: the undirected keys come in runs of exactly two
+        watertight = (len(both) % 2 == 0 and np.array_equal(both[0::2], both[1::2])
+                      and not np.any(both[2::2] == both[1:-1:2]))
     a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
     cross = np.cross(b - a, c - a)
     volume = float(np.einsum("ij,ij->", a, cross)) / 6.0
