@@ -12,23 +12,14 @@ the two renders.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
-
+import math
 import numpy as np
 
 from ... import codegen
 from ... import primitives as prims
-from ...dataset.batch_render import FLOATS_PER_SLOT, AtlasBatch, atlas_grid, tangent_rect
+from ...dataset.batch_render import FLOATS_PER_SLOT, AtlasBatch, atlas_grid
 from ...scene import Op
 from .hypothesis import free_slots
-
-
-@dataclass(frozen=True)
-class _StandIn:
-    """What codegen.scene_bound / step_scale read of a shape."""
-    op: Op
-    blend: float
-    primitive: prims.Primitive
 
 
 class PackedScene:
@@ -94,34 +85,97 @@ def pack_batch(cands, base, hsv_rgb: dict, renderer, key, res: int) -> AtlasBatc
     radii = np.linalg.norm((hi - lo) / 2, axis=1)
     rgb = np.array([hsv_rgb[h.region] for h in hyps], float).reshape(n, 3)
     records = codegen.pack_records(rot, pos, dims, rgb, np.zeros(n), sc, radii)
-    # program per candidate, kind (type case, operation) per shape
-    keys = []
+    # per shape: its candidate, its slot in it, its operation (a candidate's first is a union)
+    cand = np.repeat(np.arange(len(cands)), counts)
+    slot = np.arange(n) - starts[cand]
+    ops = np.array([int(h.op) for h in hyps], int)
+    ops[slot == 0] = int(Op.UNION)
+    keys = [_program_key(renderer, key, c.shapes) for c in cands]
+    rows = np.zeros((n, FLOATS_PER_SLOT), np.float32)
+    rows[:, :codegen.FLOATS_PER_SHAPE] = records
+    rows[:, 36] = [keys[j].types.index(h.index) for j, h in zip(cand, hyps)]
+    rows[:, 37] = ops
     stride = -(-key.slots * FLOATS_PER_SLOT * 4 // renderer._align) * renderer._align
     blob = np.zeros((len(cands), stride // 4), np.float32)
-    proxies, rects = [], []
-    corners = _projected_corners(lo, hi, rot, pos, cam, (f, r, u))
-    w = renderer.window
+    blob[cand[:, None], slot[:, None] * FLOATS_PER_SLOT + np.arange(FLOATS_PER_SLOT)] = rows
+    bounds = candidate_bounds(cand, len(cands), ops, sc, radii)
+    inexact = np.array([prims.get(h.index).kind != "exact" for h in hyps], bool)
+    scales = np.where(np.bincount(cand, inexact, len(cands)) > 0, 0.85, 1.0)
+    proxies = []
     for j, c in enumerate(cands):
-        s0, k = int(starts[j]), int(counts[j])
-        ck = renderer.key_for_types(key, {h.index for h in c.shapes})
-        keys.append(ck)
-        rows = np.zeros((ck.slots, FLOATS_PER_SLOT), np.float32)
-        rows[:k, :codegen.FLOATS_PER_SHAPE] = records[s0:s0 + k]
-        rows[:k, 36] = [ck.types.index(h.index) for h in c.shapes]
-        rows[:k, 37] = [int(h.op) if i else int(Op.UNION) for i, h in enumerate(c.shapes)]
-        blob[j, :ck.slots * FLOATS_PER_SLOT] = rows.ravel()
-        stand = [_StandIn(Op(int(rows[i, 37])), 0.0, prims.get(h.index))
-                 for i, h in enumerate(c.shapes)]
-        proxy = PackedScene(cam, base.light, base.settings, stand)
-        spheres = [(sc[s0 + i], float(radii[s0 + i])) for i in range(k)]
-        proxy.bound = codegen.scene_bound(proxy, spheres)
-        proxy.step_scale = codegen.step_scale(proxy)
+        proxy = PackedScene(cam, base.light, base.settings, c.shapes)
+        proxy.bound = tuple(float(v) for v in bounds[j])
+        proxy.step_scale = float(scales[j])
         proxies.append(proxy)
-        union = [s0 + i for i, s in enumerate(stand) if s.op == Op.UNION]
-        rects.append(_rect(corners, union, w, res))
+    corners = _projected_corners(lo, hi, rot, pos, cam, (f, r, u))
+    rects = candidate_rects(corners, cand, len(cands), ops == int(Op.UNION), renderer.window, res)
     cols, rows_ = atlas_grid(res, res)
     return AtlasBatch(proxies, list(range(len(cands))), res, res, cols, rows_, keys, stride,
                       blob, rects, True)
+
+
+def _program_key(renderer, key, shapes):
+    types = frozenset(h.index for h in shapes)
+    memo = _KEYS.setdefault(key, {})
+    k = memo.get(types)
+    if k is None:
+        k = memo[types] = renderer.key_for_types(key, types)
+    return k
+
+
+_KEYS: dict = {}
+
+
+def candidate_bounds(cand, count: int, ops, centres, radii) -> np.ndarray:
+    """(count, 4) codegen.scene_bound of every candidate at once (no blends: k = 0): the
+    sphere around the bounding spheres of its shapes that are not subtracted."""
+    keep = ops != int(Op.SUBTRACT)
+    lo = np.full((count, 3), np.inf)
+    hi = np.full((count, 3), -np.inf)
+    c, r, ci = centres[keep], radii[keep], cand[keep]
+    np.minimum.at(lo, ci, c - r[:, None])
+    np.maximum.at(hi, ci, c + r[:, None])
+    centre = (lo + hi) / 2
+    reach = np.full(count, -np.inf)
+    np.maximum.at(reach, ci, np.linalg.norm(c - centre[ci], axis=1) + r)
+    out = np.zeros((count, 4))
+    has = np.bincount(ci, minlength=count) > 0
+    unbounded = np.bincount(ci, ~np.isfinite(r), count) > 0
+    ok = has & ~unbounded
+    out[ok, :3] = centre[ok]
+    out[ok, 3] = reach[ok] + codegen.CULL_MARGIN
+    return out
+
+
+def candidate_rects(corners, cand, count: int, union, window, res: int, pad: int = 2) -> list:
+    """Each candidate's scissor rectangle: tangent_rect of its union shapes' corners; None
+    without union shapes or off the tile, the whole tile where a corner is not finite."""
+    p = corners[union]
+    ci = cand[union]
+    bad = np.bincount(ci, np.isnan(p).any((1, 2)), count) > 0
+    lo = np.full((count, 2), np.inf)
+    hi = np.full((count, 2), -np.inf)
+    with np.errstate(invalid="ignore"):
+        np.fmin.at(lo, ci, np.nanmin(np.where(np.isnan(p), np.inf, p), 1))
+        np.fmax.at(hi, ci, np.nanmax(np.where(np.isnan(p), -np.inf, p), 1))
+    has = np.bincount(ci, minlength=count) > 0
+    half = np.array([window.h, window.h])
+    centre = np.array([window.ox, window.oy])
+    a = ((lo - centre) / half + 1) / 2 * res
+    b = ((hi - centre) / half + 1) / 2 * res
+    rects = []
+    for j in range(count):
+        if not has[j]:
+            rects.append(None)
+        elif bad[j]:
+            rects.append((0, 0, res, res))
+        else:
+            x0 = max(0, math.floor(a[j, 0]) - pad)
+            x1 = min(res, math.ceil(b[j, 0]) + pad)
+            y0 = max(0, math.floor(a[j, 1]) - pad)
+            y1 = min(res, math.ceil(b[j, 1]) + pad)
+            rects.append(None if x1 <= x0 or y1 <= y0 else (x0, y0, x1 - x0, y1 - y0))
+    return rects
 
 
 def _projected_corners(lo, hi, rot, pos, cam, basis):
@@ -139,13 +193,3 @@ def _projected_corners(lo, hi, rot, pos, cam, basis):
     bad = ~np.isfinite(out).all((1, 2)) | (z.min(1) <= 1e-3)
     out[bad] = np.nan
     return out
-
-
-def _rect(corners, union, window, res: int):
-    """Scissor rectangle of the union shapes' corners (screen_rect's, from packed corners)."""
-    if not union:
-        return None
-    p = corners[union].reshape(-1, 2)
-    if np.isnan(p).any():
-        return (0, 0, res, res)
-    return tangent_rect(p, (window.ox, window.oy, window.h, window.h), res, res)
