@@ -94,6 +94,15 @@ def test_packed_batches_render_what_the_scene_path_renders(renderer):
     diff = np.abs(fast - ref)                  # Euler angles rounded to 0.001 degree
     assert diff.max() <= 1.0 and diff.mean() < 0.05
     assert ref.std() > 50                      # and the candidates really differ
+    # the batch's bounds and step scales are codegen's, candidate by candidate
+    from sdfcore import codegen
+    from sdfcore.learn.explain.hyprender import window_renderer
+    from sdfcore.learn.explain.packed import pack_batch
+    batch = pack_batch(pop, ev.base, {1: (1.0, 0.0, 0.0)}, window_renderer(target.window),
+                       ev.key, target.res)
+    for proxy, scene in zip(batch.scenes, scenes):
+        assert np.allclose(proxy.bound, codegen.scene_bound(scene), rtol=0, atol=1e-4)
+        assert proxy.step_scale == codegen.step_scale(scene)
 
 
 EASY = [(2, {"a": 2.5}, (0, 0, 0)), (13, {"a": 1.8}, (25, 40, 10)),
