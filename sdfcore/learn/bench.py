@@ -242,6 +242,8 @@ def chart(results: dict, path) -> None:
         for method, s in results[name].items():
             if not math.isfinite(s.get("time_median", math.nan)):
                 continue            # the depth ceiling has no time: drawn as the line above
+            if method.startswith("explain") and "," in method:
+                continue            # the proposer side-by-side rows: tables only
             family = next((f for f in markers if method.startswith(f)), "CNN")
             if family == "CNN" and method != "CNN":
                 family = "CNN + refine" if "refine" in method else family

@@ -16,7 +16,13 @@ EXPLAIN_STRATA = ("1 shape", "2-4 union", "2-4 with ops")
 EXAMPLE_SIZE = 256
 
 
-def run_explain(stratum_data, budget: float, count: int, weights=None):
+# proposer side by side at 2 s on the in-distribution strata (issue 12: keep the multi-slot
+# CNN only if it wins): the default uses both, these rows one each
+PROPOSER_ROWS = {"explain 2s, CNN proposals only": {"part_priors": False},
+                 "explain 2s, part network only": {"cnn_seeds": False}}
+
+
+def run_explain(stratum_data, budget: float, count: int, weights=None, **options):
     """(predictions, times) of the explain method on the first `count` images."""
     from .predict import predict_image
     from .. import primitives as prims
@@ -26,7 +32,7 @@ def run_explain(stratum_data, budget: float, count: int, weights=None):
     predict_image(stratum_data["images"][0], refine_seconds=min(budget, 0.2), weights=weights)
     for i, img in enumerate(stratum_data["images"][:count]):
         t = time.perf_counter()
-        scene, _ = predict_image(img, refine_seconds=budget, weights=weights, seed=i)
+        scene, _ = predict_image(img, refine_seconds=budget, weights=weights, seed=i, **options)
         times.append(time.perf_counter() - t)
         preds.append(scene)
     return preds, times
@@ -137,4 +143,8 @@ def explain_rows(d, stratum_name: str, budgets, count: int, score, summary, weig
     for b in chosen:
         p, t = run_explain(d, b, count, weights)
         out[f"explain {b:g}s"] = summary(score(p, sub["scenes"], sub["images"], t))
+    if stratum_name in EXPLAIN_STRATA:
+        for name, options in PROPOSER_ROWS.items():
+            p, t = run_explain(d, 2.0, count, weights, **options)
+            out[name] = summary(score(p, sub["scenes"], sub["images"], t))
     return out
