@@ -137,6 +137,9 @@ class GLField:
         self._programs: dict[tuple, object] = {}
         with current(self.ctx):
             self._ubo = self.ctx.buffer(codegen.pack_shapes(scene).tobytes())
+            # compiled now, so a scene the shader cannot take (past the uniform block's 455
+            # shapes) falls back to the torch field before any work (api.make_field)
+            self._program("POINTS")
 
     # --- programs and dispatch ---------------------------------------------------------------
     def _program(self, mode: str, side: int = 0):
