@@ -170,11 +170,16 @@ def _near_voxels(points, vertices, faces, face_voxel, grid, chunk: int = 1 << 18
         rows = np.repeat(np.arange(len(count)), count)
         tri = order[np.repeat(first - np.cumsum(count) + count, count) + np.arange(len(rows))]
         who = point[rows]
+        d = np.empty(len(tri))
         for s in range(0, len(tri), chunk):
             t = vertices[faces[tri[s:s + chunk]]]
             p = points[who[s:s + chunk]]
             q = closest_point_on_triangles(p, t[:, 0], t[:, 1], t[:, 2])
-            np.minimum.at(best, who[s:s + chunk], np.sqrt(((q - p) ** 2).sum(-1)))
+            d[s:s + chunk] = np.sqrt(((q - p) ** 2).sum(-1))
+        if len(d):        # `point` ascends (an arange, or np.nonzero's row order), so does who
+            starts = np.flatnonzero(np.r_[True, who[1:] != who[:-1]])
+            mine = who[starts]
+            best[mine] = np.minimum(best[mine], np.minimum.reduceat(d, starts))
 
     search(np.arange(len(points)), home)
     inside = local - home                              # in [0, 1): the point in its voxel
