@@ -103,12 +103,12 @@ def _write_extra(path: str, array, kind: str) -> None:
 
 def _check_outputs(args) -> str | None:
     """Every output path checked before any work (issue 13 items 12, 16); the colour's format."""
-    from .outputs import check_folder, check_output, image_format
+    from .outputs import check_future_folder, check_output, image_format
     from .scene import SceneError
     if args.all:
         if args.depth or args.mask:
             raise SceneError("--depth and --mask name one file; they cannot go with --all")
-        check_folder(args.output, "output")
+        check_future_folder(args.output, "output")     # made at the first image
         return "PNG"
     for opt in ("depth", "mask"):
         if getattr(args, opt):

@@ -56,6 +56,22 @@ def check_folder(folder, what: str = "output", create: bool = True) -> Path:
     return folder
 
 
+def check_future_folder(folder, what: str = "output") -> Path:
+    """`folder` if it exists and can be written, or if it can be made later: its nearest
+    existing ancestor is a writable folder. Nothing is created, so a command refused after
+    this check (a bad row of its CSV) leaves no empty folder behind."""
+    folder = Path(folder) if str(folder) else Path(".")
+    if folder.exists():
+        return check_folder(folder, what, create=False)
+    ancestor = folder.absolute().parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise NotADirectoryError(f"cannot make the {what} folder {folder}: {ancestor} is a file")
+    check_folder(ancestor, what, create=False)
+    return folder
+
+
 def image_format(path, what: str = "output") -> str:
     """The PIL format the name's extension asks for (checked as check_output does)."""
     check_output(path, what, tuple(IMAGE_FORMATS))

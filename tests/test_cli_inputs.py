@@ -55,7 +55,7 @@ def test_render_all_refuses_names_that_clash_or_escape(tmp_path, names, said, ca
     out = tmp_path / "out"
     assert main(["render", csv, "--all", "-o", str(out), "--size", "16x16"]) == 2
     assert said in one_line_error(capsys)
-    assert not any(p.is_file() for p in out.rglob("*"))            # refused before rendering
+    assert not out.exists()                     # refused before rendering, no folder made
 
 
 # --- items 7 and 12: values that cannot make a picture ----------------------------------------
@@ -184,6 +184,15 @@ def test_scenes_past_the_limits_are_refused_before_compiling(tmp_path, scene, sa
     csv = write_csv(tmp_path / "s.csv", {"big.png": scene})
     assert main(["render", csv, "-o", str(tmp_path / "x.png"), "--size", "16x16"]) == 2
     assert said in one_line_error(capsys)
+
+
+def test_render_all_checks_its_folder_before_reading(tmp_path, capsys):
+    csv = write_csv(tmp_path / "s.csv", {"x.png": Scene([Shape.of(2)])})
+    (tmp_path / "file").write_text("")
+    assert main(["render", csv, "--all", "-o", str(tmp_path / "file" / "out")]) == 1
+    assert "cannot make the output folder" in one_line_error(capsys)
+    assert main(["render", csv, "--all", "-o", "/proc/out"]) == 1
+    assert "cannot write in the output folder /proc" in one_line_error(capsys)
 
 
 def test_render_all_refuses_an_image_of_too_many_rows_before_building_it(tmp_path, capsys):

@@ -65,7 +65,7 @@ def test_control_characters_in_filenames_are_refused(tmp_path, name, capsys):
     assert main(["render", str(path), "--all", "-o", str(tmp_path / "out"), "--size", "16x16"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "control character" in err
-    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+    assert not (tmp_path / "out").exists()
 
 
 # --- item 2: one image of a big file, and a whole file streamed --------------------------------
