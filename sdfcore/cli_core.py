@@ -33,7 +33,9 @@ def register(sub) -> None:
                        description="Render one image (or all) of a scene CSV with the GLSL raymarcher.")
     p.add_argument("scene", help="scene CSV (the original SDFNet columns)")
     p.add_argument("-o", "--output", required=True,
-                   help="PNG path; with --all, a folder that receives <filename>.png per image")
+                   help="image path, .png, .jpg, .bmp or .tif (written in that format); with "
+                        "--all, a folder that receives <filename>.png per image, the CSV's "
+                        "folders kept")
     p.add_argument("--size", type=_size, default=(512, 512), help="WxH (default 512x512)")
     which = p.add_mutually_exclusive_group()
     which.add_argument("--image", help="which image of a multi-image CSV: filename or 0-based index")
