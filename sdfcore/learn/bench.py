@@ -38,7 +38,8 @@ for k > 1, and its camera poses are given), thresholded density for the 3D metri
 for novel views; its time is training time only.
 
 Metrics. type acc: ground-truth shapes whose Hungarian match (position + colour) has the right
-type; exact count: predicted count = ground-truth count; exact shown count: predicted count =
+type; type acc (shown): the same over the shapes the image shows (see shown count), matched
+among those alone (a shape that leaves no trace cannot be typed from the image); exact count: predicted count = ground-truth count; exact shown count: predicted count =
 the number of ground-truth shapes the input image shows (a shape owning >= 2% of the object's
 pixels in an 80x80 render of the input view; generated CSG scenes often hold shapes that leave
 no trace, e.g. a subtraction that misses); vol IoU: occupancy on a 32^3 grid over
@@ -64,7 +65,7 @@ def _nanmean(v):
 def _summary(rows: list[dict]) -> dict:
     times = [r["time"] for r in rows]
     out = {"n": len(rows), "time_median": float(np.median(times)), "time_p90": float(np.percentile(times, 90))}
-    for k in ("type_acc", "count_exact", "count_shown", "count_over", "vol_iou",
+    for k in ("type_acc", "type_acc_shown", "count_exact", "count_shown", "count_over", "vol_iou",
               "vol_iou_true_depth",
               "chamfer_l1", "novel_iou",
               "input_iou", "psnr", "ssim", "confidence", "low_confidence"):
@@ -83,7 +84,8 @@ def score_scenes(preds, gts, images, times, extra=None) -> list[dict]:
     """Per-scene metrics of predictions against ground truth (images are the inputs, uint8)."""
     from .ambiguity import depth_ratio, true_depth_iou
     from .decode import iou, renders
-    from .metrics import in_camera_frame, novel_view_iou, psnr, ssim, type_accuracy, volume_metrics
+    from .metrics import (in_camera_frame, novel_view_iou, psnr, shown_type_accuracy, ssim,
+                          type_accuracy, volume_metrics)
     # a prediction lives in the training camera's frame: compare it in the input camera's
     preds = [p if p.camera == g.camera else in_camera_frame(p, g.camera)
              for p, g in zip(preds, gts)]
@@ -93,10 +95,12 @@ def score_scenes(preds, gts, images, times, extra=None) -> list[dict]:
     gc, gm = renders(gts, res, res) if n else (None, None)
     from .data import shape_visibility
     novel = novel_view_iou(preds, gts)
-    shown = [int(v.sum()) for v in shape_visibility(gts)]
+    visibility = shape_visibility(gts)
+    shown = [int(v.sum()) for v in visibility]
     rows = []
     for i in range(n):
         r = {"time": times[i], "type_acc": type_accuracy(preds[i], gts[i]),
+             "type_acc_shown": shown_type_accuracy(preds[i], gts[i], visibility[i]),
              "count_exact": float(len(preds[i].shapes) == len(gts[i].shapes)),
              "count_shown": float(len(preds[i].shapes) == shown[i]),
              "count_over": float(len(preds[i].shapes) > shown[i]),
@@ -197,7 +201,8 @@ def _fmt(v, digits=3):
     return f"{v:.{digits}f}"
 
 
-COLUMNS = (("type_acc", "type acc"), ("count_exact", "exact count"),
+COLUMNS = (("type_acc", "type acc"), ("type_acc_shown", "type acc (shown)"),
+           ("count_exact", "exact count"),
            ("count_shown", "exact shown count"), ("count_over", "more than shown"),
            ("vol_iou", "vol IoU"),
            ("vol_iou_true_depth", "vol IoU at true depth"), ("depth_error_median", "depth error median"),

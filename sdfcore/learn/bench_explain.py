@@ -105,8 +105,9 @@ def goals(results: dict, examples: list[dict], budget_name: str) -> str:
         ("1 shape: aligned vol IoU >= 0.85", f(get("1 shape", "vol_iou_true_depth"))),
         ("1 shape: input-view sil IoU >= 0.97", f(get("1 shape", "input_iou"))),
         ("1 shape: novel-view sil IoU >= 0.85", f(get("1 shape", "novel_iou"))),
-        ("2-4 union: matched type acc >= 0.85",
-         f"{f(get('2-4 union', 'type_acc'))} (n {n('2-4 union')})"),
+        ("2-4 union: matched type acc >= 0.85 (over the shapes the image shows)",
+         f"{f(get('2-4 union', 'type_acc_shown'))} (n {n('2-4 union')}; over every shape, "
+         f"hidden ones too: {f(get('2-4 union', 'type_acc'))})"),
         ("2-4 union: shown count exact >= 0.90", f(get("2-4 union", "count_shown"))),
         ("2-4 union: aligned vol IoU >= 0.75", f(get("2-4 union", "vol_iou_true_depth"))),
         ("2-4 union: input-view sil IoU >= 0.95", f(get("2-4 union", "input_iou"))),

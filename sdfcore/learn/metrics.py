@@ -37,6 +37,19 @@ def type_accuracy(pred: Scene, gt: Scene) -> float:
     return sum(a[r].index == b[c].index for r, c in pairs) / len(b)
 
 
+def shown_type_accuracy(pred: Scene, gt: Scene, shown) -> float:
+    """Type accuracy over the ground-truth shapes the image shows (``data.shape_visibility``),
+    matched by the Hungarian assignment among those alone: a shape that leaves no trace in
+    the image (a union inside another, a subtraction that misses) cannot be typed from it,
+    and as a match target it could take a shown shape's partner."""
+    import dataclasses
+    keep = [s for s, v in zip(gt.visible_shapes(), shown) if v]
+    if not keep:
+        return math.nan
+    pairs, a, b = match_shapes(pred, dataclasses.replace(gt, shapes=keep))
+    return sum(a[r].index == b[c].index for r, c in pairs) / len(b)
+
+
 def _bounds(*scenes):
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for sc in scenes:

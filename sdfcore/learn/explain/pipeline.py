@@ -44,6 +44,7 @@ SPLIT_MIN = 0.04             # of the object: a smaller unexplained piece is lef
 SPLIT_MIN_PIXELS = 12        # tile pixels
 SPLIT_SHARE = 0.5            # of the time left, per split: half fits the piece, half joins
 SPLIT_LABEL = 254            # the piece's temporary region label
+CONTEXT_FIT = True           # each next region fitted with the ones before it in the render
 PRIOR_MASS = 0.97            # of a proposer's distribution, the types a region starts from
 MIN_TYPES = 3
 PROTECT_PRIOR = 0.1          # a type the proposer gives this much is searched to the end
@@ -147,6 +148,8 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
     single = len(regions) == 1
     # one region: most of the search, the rest for a second shape of its colour (or polish)
     focus_budget = search_sched * ((1.0 - SPLIT_RESERVE) if single else FOCUS_SHARE)
+    context: list = []              # the shapes of the regions fitted so far (CONTEXT_FIT)
+    done: list = []                 # ... and their labels
     for r in by_size:
         tx, ty, radius = region_start(dec, r.label, camera, z0)
         prior = (priors or {}).get(r.label, {})
@@ -158,20 +161,35 @@ def explain(dec: Decomposition, camera, light: Light, seconds: float, *, types=N
             pop.append(Candidate([h]))
         share = focus_budget * (max(r.pixels / total_px, 0.5 / len(regions)))
         focus = None if single else r.label
+        prefix: tuple = ()
+        if context:
+            # seen in front of or behind what is fitted already: an occluded region's shape
+            # is judged by what the render shows, not by how much it hides behind the others
+            pop = [Candidate([h.copy() for h in context] + [c.shapes[0]]) for c in pop]
+            focus = tuple(done + [r.label])
+            prefix = tuple((h.index, int(h.op)) for h in context)
         progress(0.05, f"fitting region {r.label} of {len(regions)}")
         if not searching:
             ev(pop, focus)
             fitted[r.label] = sorted(pop, key=lambda c: c.err)
         else:
-            protect = {((t, 0),) for t, p in prior.items() if p >= PROTECT_PRIOR}
+            protect = {prefix + ((t, 0),) for t, p in prior.items() if p >= PROTECT_PRIOR}
             fitted[r.label] = evolve(pop, ev, share, rng, extent, z_range, focus=focus,
-                                     on_best=publish if single else None, protect=protect)
+                                     on_best=publish if single else None, protect=protect,
+                                     ops=OPS if context else None, only_last=bool(context))
             protected[r.label] = protect
+        if CONTEXT_FIT and not single:
+            context = [h.copy() for h in fitted[r.label][0].shapes]
+            done.append(r.label)
     rep.stages["regions"] = time.perf_counter() - t0
     if single:
         pool = fitted[regions[0].label]
     else:
-        pool = [_assemble(by_size, fitted, ev, rep)]
+        if CONTEXT_FIT:
+            pool = [Candidate(context)]
+            ev(pool)
+        else:
+            pool = [_assemble(by_size, fitted, ev, rep)]
         rep.stages["assemble"] = time.perf_counter() - t0
         publish(pool[0], force=True)
         left = search_sched - clock.now()

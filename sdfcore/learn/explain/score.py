@@ -12,8 +12,8 @@ gives a label per pixel too. The error, in pixels of the tile:
 - shading: where the regions agree, the brightness difference times ``SHADE_WEIGHT`` (Lambert
   light makes brightness the cosine between normal and light: the shape's 3D form).
 
-`focus` scores one shape against one region of a many-region image: pixels of other regions
-may hide it (it can lie behind them), so they cost nothing either way.
+`focus` scores a candidate against one region (or a few) of a many-region image: pixels of
+other regions may hide it (it can lie behind them), so they cost little either way.
 """
 from __future__ import annotations
 
@@ -81,13 +81,16 @@ def errors(target: Target, colour: np.ndarray, ids: np.ndarray, region_of: np.nd
     open_ = t == HIDDEN                         # an occluder: covered or not, nothing known
     covered, obj = (lab > 0) & ~open_, (t > 0) & ~open_
     if focus is not None:
-        care = (t == 0) | (t == focus)
-        obj = t == focus
+        # the regions in focus (one, or the ones a candidate's shapes explain so far); the rest
+        # of the object may hide them
+        obj = np.isin(t, np.atleast_1d(focus)) & ~open_
+        care = (t == 0) | obj
         sil = ((covered != obj) & care).sum((1, 2))
+        sil = sil + REGION_WEIGHT * (covered & obj & (lab != t)).sum((1, 2))
         # covering another region is allowed (the shape may pass behind it) but not free:
         # a free pass made any larger shape hidden behind the others as good as the right one
         sil = sil + OCCLUDED_WEIGHT * (covered & ~care & (t != DARK) & ~open_).sum((1, 2))
-        agree = covered & obj
+        agree = covered & obj & (lab == t)
     else:
         sil = (covered != obj).sum((1, 2))
         dark = t == DARK                        # any shape may show there: shading decides

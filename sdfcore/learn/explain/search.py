@@ -163,10 +163,10 @@ def mutate_shape(h: ShapeHyp, step: float, rng, extent: float, z_range) -> Shape
     return out
 
 
-def child(c: Candidate, rng, extent, z_range, ops=None) -> Candidate:
+def child(c: Candidate, rng, extent, z_range, ops=None, only_last: bool = False) -> Candidate:
     step = float(np.clip(c.step * math.exp(rng.normal(0, 0.35)), 0.03, 3.0))
     shapes = [h.copy() for h in c.shapes]
-    k = int(rng.integers(0, len(shapes)))
+    k = len(shapes) - 1 if only_last else int(rng.integers(0, len(shapes)))
     if ops and k > 0 and rng.random() < 0.1:
         shapes[k].op = Op(int(rng.choice(ops)))
     else:
@@ -192,7 +192,7 @@ def select(pool: list[Candidate], per_signature: int, signatures: int) -> list[C
 
 def evolve(pop: list[Candidate], ev: Evaluator, seconds: float, rng, extent, z_range,
            focus=None, ops=None, rounds: int | None = None, on_best=None,
-           protect=()) -> list[Candidate]:
+           protect=(), only_last: bool = False) -> list[Candidate]:
     """Rounds of select-and-mutate until `seconds` (or `rounds`) pass; the last pool, best
     first. Signatures kept shrink from all to 2 as the time runs out; those in `protect`
     (a proposer's likely ones) are kept to the end."""
@@ -217,7 +217,7 @@ def evolve(pop: list[Candidate], ev: Evaluator, seconds: float, rng, extent, z_r
             for p in group[:n_par]:
                 parents.append(p)
                 fathers += [p] * n_kid
-        kids = [child(p, rng, extent, z_range, ops) for p in fathers]
+        kids = [child(p, rng, extent, z_range, ops, only_last) for p in fathers]
         ev(kids, focus)
         better = {}
         for kid, p in zip(kids, fathers):
