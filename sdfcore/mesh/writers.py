@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io_utils import atomic_path, atomic_write_bytes
+from ..io_utils import atomic_path
 
 MESH_FORMATS = {".obj": "obj", ".ply": "ply", ".stl": "stl", ".glb": "glb"}
 
