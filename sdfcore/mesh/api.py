@@ -67,9 +67,12 @@ class _Stages:
 
 # (face order, aggressiveness) tried in turn while the quadric decimator leaves a closed mesh
 # open: fast_simplification's result depends on the order of the faces it is given and on its
-# `agg` (default 7). The bottle at 128 -> 5000 stayed closed for 1 of 12 face orders at agg 7
-# (either field), for the given order at agg 5, 3 and 1.
-DECIMATION_TRIES = ((0, 7), (0, 5), (0, 3), (1, 7))
+# `agg` (default 7; lower keeps closer to the input's topology but, measured, not its shape).
+# The bottle at 128 -> 5000 stayed closed for 1 of 12 face orders at agg 7 through torch, 0 of
+# 12 through GLSL (a different face order), and for both orders tried at agg 5 and 3; among the
+# closed results, order 1 at agg 7 gave 1.2 voxels Hausdorff, order 1 at 5 1.9, order 0 at 5 3.0,
+# order 0 at 3 4.0: the orders at 7 first, then the better ones at 5, then 3.
+DECIMATION_TRIES = ((0, 7), (1, 7), (2, 7), (1, 5), (0, 5), (0, 3))
 
 
 def _decimate(vertices, faces, budget: int):
