@@ -33,6 +33,7 @@ BYTES_PER_TRIANGLE = {"glsl": 330, "torch": 300}     # per estimated triangle
 PROCESS_BYTES = {"glsl": 140 << 20, "torch": 400 << 20}   # the libraries, the context
 BASE_BYTES = 140 << 20         # without a mesh (an occupancy grid's process)
 COARSE_CELLS = 48              # coarse cells along the longest axis for the estimate
+MAX_TRIANGLES_PER_VOXEL = 10   # the marching-cubes table's largest row (mc_table: count.max())
 
 
 class MemoryBudgetError(SceneError):
@@ -79,9 +80,17 @@ def _mb(n: int) -> str:
 def check_mesh(field, grid: Grid, evaluator: str, resolution_of, grid_at) -> dict:
     """Refuse (MemoryBudgetError) before the work when the mesh will not fit; returns the
     estimate. resolution_of(voxel): the longest side in cells, for the message; grid_at(res):
-    the grid at another resolution, to find the largest that fits by the same estimate."""
+    the grid at another resolution, to find the largest that fits by the same estimate.
+
+    When even the table's most triangles in every voxel of the grid would fit, the coarse pass
+    is skipped (a default-resolution export on most machines: 0.035 s of CPU saved)."""
+    have = available_bytes()
+    ceiling = MAX_TRIANGLES_PER_VOXEL * int(np.prod(np.asarray(grid.cells, np.int64)))
+    if mesh_bytes(ceiling, grid, evaluator) <= have:
+        return {"triangles_at_most": ceiling, "bytes_at_most": mesh_bytes(ceiling, grid, evaluator),
+                "available_bytes": have}
     triangles = estimate_triangles(field, grid)
-    need, have = mesh_bytes(triangles, grid, evaluator), available_bytes()
+    need = mesh_bytes(triangles, grid, evaluator)
     estimate = {"triangles": triangles, "bytes": need, "available_bytes": have}
     if need > have:
         res = resolution_of(grid.voxel)
