@@ -4,7 +4,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from contextlib import contextmanager, nullcontext
+from contextlib import closing, contextmanager, nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -347,7 +347,7 @@ def write_point_cloud(scene: Scene, path, *, points=100_000, resolution=None, vo
     field, name = make_field(scene, workers=1)
     if name == "glsl":
         field.tap = 0.05 * grid.voxel
-    with (torch_threads(1) if name == "torch" else nullcontext()):
+    with closing(field), (torch_threads(1) if name == "torch" else nullcontext()):
         band = (sparse_band if name == "glsl" else build_band)(
             field, grid, _sub(progress, 0.0, 0.5), cancel)
         if not len(band.voxels):
@@ -392,7 +392,7 @@ def write_occupancy(scene: Scene, path, *, resolution=64, voxel=None, bounds=Non
     n = grid.cells
     axes = [grid.lo[i] + (np.arange(n[i]) + 0.5) * grid.voxel for i in range(3)]
     occ = np.empty(tuple(int(v) for v in n), bool)
-    with (torch_threads(1) if name == "torch" else nullcontext()):
+    with closing(field), (torch_threads(1) if name == "torch" else nullcontext()):
         for i in range(int(n[0])):          # one slab at a time: bounded memory, cancellable
             check(cancel)
             yz = np.stack(np.meshgrid(axes[1], axes[2], indexing="ij"), -1).reshape(-1, 2)
