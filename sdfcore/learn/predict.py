@@ -90,7 +90,10 @@ def cnn_seed_shapes(rgb, mask, method, dec, weights=None, top: int = 3) -> tuple
     return seeds, priors
 
 
-CNN_PRIOR_WEIGHT = 0.2      # of the multi-slot CNN's top types, mixed into a part's prior
+# of the multi-slot CNN's top types, mixed into a part's prior: the CNN was trained on whole
+# scenes and reads one shape best (a single region), the part network reads a region among others
+CNN_PRIOR_WEIGHT = 0.2
+CNN_PRIOR_WEIGHT_ONE = 0.7
 
 
 def _part_priors(dec) -> dict:
@@ -102,13 +105,14 @@ def _part_priors(dec) -> dict:
 
 
 def merge_priors(parts: dict, cnn: dict) -> dict:
-    """Per region, the part network's distribution with CNN_PRIOR_WEIGHT of the CNN's top
-    types mixed in (the CNN sees the whole object: context a region's crop lacks)."""
+    """Per region, the part network's distribution with CNN_PRIOR_WEIGHT (one region:
+    CNN_PRIOR_WEIGHT_ONE) of the CNN's top types mixed in, renormalised over those."""
     out = {k: dict(v) for k, v in cnn.items()}
+    weight = CNN_PRIOR_WEIGHT_ONE if len(parts) == 1 else CNN_PRIOR_WEIGHT
     for k, dist in parts.items():
         extra = cnn.get(k, {})
         total = sum(extra.values())
-        w = CNN_PRIOR_WEIGHT if total > 0 else 0.0
+        w = weight if total > 0 else 0.0
         out[k] = {t: (1 - w) * p + w * extra.get(t, 0.0) / max(total, 1e-9)
                   for t, p in dist.items()}
     return out
