@@ -62,7 +62,9 @@ def euler_from_matrix(r: np.ndarray) -> tuple[float, float, float]:
 
 
 def quaternion_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q / np.linalg.norm(q)
+    # The norm summed in a fixed order, not np.linalg.norm: BLAS picks its kernel by CPU, so the
+    # batch form (packed.quaternion_matrices) would differ from this in the last bit on some.
+    w, x, y, z = q / np.sqrt(((q[0] * q[0] + q[1] * q[1]) + q[2] * q[2]) + q[3] * q[3])
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])

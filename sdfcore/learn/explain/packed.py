@@ -46,7 +46,8 @@ def _type_layout(index: int):
 
 def quaternion_matrices(q: np.ndarray) -> np.ndarray:
     """(n, 3, 3) rotations of (n, 4) quaternions (w, x, y, z), as sampling.quaternion_matrix."""
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    q = q / np.sqrt(((q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1]) + q[:, 2] * q[:, 2])
+                    + q[:, 3] * q[:, 3])[:, None]
     w, x, y, z = q.T
     return np.stack([
         np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
