@@ -5,6 +5,9 @@
 # recorded under docs/vae/results. Resumable: rerun it and finished runs are skipped (their
 # checkpoints are complete), an interrupted one continues from its checkpoint.
 #   STEPS (default 1800)  RUNS (default out/vae)  SEED (default 0)  LR (default 1e-3)
+#   GAMMA=G: skip the sweep and the dark-data run (the extra seeds of the four variants at the
+#   gamma seed 0 chose), e.g. `GAMMA=35 SEED=1 scripts/vae_experiment.sh`
+#   CACHE (default RUNS/cache): two seeds run side by side each build their own
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STEPS=${STEPS:-1800}
@@ -13,14 +16,22 @@ SEED=${SEED:-0}
 LR=${LR:-1e-3}
 RESULTS=docs/vae/results
 PY=".venv/bin/python"
-CACHE="$RUNS/cache"
+CACHE=${CACHE:-$RUNS/cache}
+NICE=${NICE:-15}
 run() {   # name, then train flags
     local name=$1; shift
-    nice -n 15 $PY -m sdfcore.cli vae train "$@" --steps "$STEPS" --seed "$SEED" --lr "$LR" \
+    nice -n $NICE $PY -m sdfcore.cli vae train "$@" --steps "$STEPS" --seed "$SEED" --lr "$LR" \
         --disc-lr "$LR" --cache "$CACHE" --out "$RUNS/$name"
-    nice -n 15 $PY -m sdfcore.cli vae score "$RUNS/$name" --cache "$CACHE" \
+    nice -n $NICE $PY -m sdfcore.cli vae score "$RUNS/$name" --cache "$CACHE" \
         --record "$RESULTS" --name "$name"
 }
+if [ -n "${GAMMA:-}" ]; then
+    run "all-g$GAMMA-s$SEED" --variant all --gamma "$GAMMA"
+    run "one-g$GAMMA-s$SEED" --variant one --gamma "$GAMMA"
+    run "beta-s$SEED" --variant beta
+    run "vae-s$SEED" --variant vae
+    exit 0
+fi
 run "all-g35-s$SEED" --variant all --gamma 35
 run "all-g10-s$SEED" --variant all --gamma 10
 GAMMA=$($PY -c "
