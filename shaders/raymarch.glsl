@@ -16,13 +16,24 @@ uniform float u_ambient;
 uniform int u_max_steps;
 uniform float u_hit_eps;        // relative: a hit is d < eps * max(1, t)
 uniform float u_max_dist;
-uniform float u_step_scale;     // < 1 under-relaxes for scenes with bound distances
 uniform int u_shadows;
 uniform int u_ao;
 uniform int u_original_look;
-uniform vec4 u_bound;           // a sphere (centre, radius) holding every surface; radius <= 0: none
 
+#ifdef ATLAS_TILES
+// Atlas tiles drawn by one instanced draw (shaders/atlas_tiles.vert): the per-tile values come
+// as flat varyings, the tile-local pixel from gl_FragCoord (exact, so a pixel's ray no longer
+// depends on where its tile sits in the atlas).
+flat in vec4 v_tile;
+flat in vec4 v_bound;
+flat in float v_step_scale;
+#define u_bound v_bound
+#define u_step_scale v_step_scale
+#else
+uniform float u_step_scale;     // < 1 under-relaxes for scenes with bound distances
+uniform vec4 u_bound;           // a sphere (centre, radius) holding every surface; radius <= 0: none
 in vec2 v_uv;
+#endif
 layout(location = 0) out vec4 f_colour;
 layout(location = 1) out vec4 f_data;    // (ray distance, shape id, hit, view depth)
 #include "sky.glsl"
@@ -38,6 +49,9 @@ const int OCCLUSION = 4;   // five taps along the normal
 const int DONE = 5;
 
 void main() {
+#ifdef ATLAS_TILES
+    vec2 v_uv = (gl_FragCoord.xy - v_tile.xy) / v_tile.zw;
+#endif
     vec3 rd = viewRay(v_uv * 2.0 - 1.0);
     vec3 ro = u_cam_pos;
     vec3 tl = -normalize(u_light_dir);

@@ -5,13 +5,13 @@ program per ``Scene.structure_key`` would compile for nearly every image. Instea
 generates, from the same GLSL library as ``codegen``, one *slot* program per (slot count, shape
 types, operations): the scene map loops over the shapes in the uniform block and dispatches on
 each slot's type and operation. Every image of a dataset then shares one program and differs
-only in uniform data; images are drawn as tiles of one large framebuffer (one viewport each,
-``raymarch.glsl`` unchanged) and read back at once.
+only in uniform data; images are drawn as tiles of one large framebuffer, all the tiles of one
+program in one instanced draw (``atlas_draw``), and read back at once.
 
-A tile's pixels do not depend on its neighbours, but on llvmpipe they can depend on where the
-tile sits (interpolated ray directions round differently: a level on ~1% of pixels), so
-``generate`` puts image k at tile ``k % tiles``: its bytes cannot depend on how a run was
-sharded, batched or resumed.
+A tile's pixels depend neither on its neighbours nor on where it sits: its rays come from
+gl_FragCoord relative to the tile (exact), not from an interpolated varying (which had rounded
+differently by position: a level on ~1% of pixels). ``generate`` still puts image k at tile
+``k % tiles``.
 """
 from __future__ import annotations
 
@@ -24,23 +24,26 @@ import numpy as np
 
 from .. import codegen
 from ..scene import OP_FUNCTIONS, Op, Scene
+from . import atlas_draw
 
 FLOATS_PER_SLOT = codegen.FLOATS_PER_SHAPE + 4   # + vec4 kind (type case, operation)
 ATLAS_PIXELS = 2048 * 2048                        # framebuffer size limit per batch
 MAX_TILES = 256
-FLUSH_EVERY = 16                                  # tiles drawn between flushes
 TYPE_BLOCKS = 4                                   # see BatchRenderer.scene_key
 MIN_BLOCK = 4                                     # types per block at least
 SIGNED_OPS = (int(Op.UNION), int(Op.INTERSECT), int(Op.SUBTRACT))   # one opUnion in slotOp
 
 
 def slot_map_source(types: tuple[int, ...], ops: tuple[int, ...], slots: int,
-                    unroll: bool = False) -> str:
-    """mapD / mapDC over `slots` uniform-block shapes of the given primitive types and ops."""
+                    unroll: bool = False, capacity: int | None = None) -> str:
+    """mapD / mapDC over a tile's shapes (at most `slots`) of the given primitive types and ops:
+    the v_count shapes from v_base of a Shapes block of `capacity` (atlas_draw: every tile of a
+    draw has its shapes in one block)."""
     from .. import primitives as prims
     lines = ["struct SlotShape { mat4 inv; vec4 dims[3]; vec4 col; vec4 bound; vec4 kind; };",
-             f"layout(std140) uniform Shapes {{ SlotShape u_shapes[{slots}]; }};",
-             "uniform int u_count;", "",
+             f"layout(std140) uniform Shapes {{ SlotShape u_shapes[{capacity or slots}]; }};",
+             "flat in int v_count;      // the tile's shapes, from v_base (atlas_tiles.vert)",
+             "flat in int v_base;", "",
              "float slotDistance(int i, vec3 p) {",
              "    vec3 q = (u_shapes[i].inv * vec4(p, 1.0)).xyz;",
              "    int t = int(u_shapes[i].kind.x + 0.5);"]
@@ -66,16 +69,17 @@ def slot_map_source(types: tuple[int, ...], ops: tuple[int, ...], slots: int,
     # (an if only masks lanes), so a skipped distance costs what an evaluated one does, and the
     # sphere's distance, a looser lower bound, only shortened the steps of rays passing nearby.
     body = """
-        vec2 r = slotOp(int(u_shapes[@].kind.y + 0.5), acc, slotDistance(@, p), u_shapes[@].col.w);
+        int s = v_base + @;
+        vec2 r = slotOp(int(u_shapes[s].kind.y + 0.5), acc, slotDistance(s, p), u_shapes[s].col.w);
         acc = r.x;COLOUR"""
-    colour = ("\n        col = mix(col, u_shapes[@].col.rgb, r.y);"
+    colour = ("\n        col = mix(col, u_shapes[s].col.rgb, r.y);"
               "\n        if (r.y > 0.5) id = float(@);")
 
     def fold(with_colour: bool) -> str:
         b = body.replace("COLOUR", colour if with_colour else "")
         if not unroll:
-            return f"    for (int i = 0; i < u_count; i++) {{{b.replace('@', 'i')}\n    }}"
-        return "\n".join(f"    if ({j} < u_count) {{{b.replace('@', str(j))}\n    }}"
+            return f"    for (int i = 0; i < v_count; i++) {{{b.replace('@', 'i')}\n    }}"
+        return "\n".join(f"    if ({j} < v_count) {{{b.replace('@', str(j))}\n    }}"
                          for j in range(slots))
 
     lines.append("float mapD(vec3 p) {\n    float acc = %.1f;\n" % codegen.EMPTY + fold(False)
@@ -86,12 +90,13 @@ def slot_map_source(types: tuple[int, ...], ops: tuple[int, ...], slots: int,
     return "\n".join(lines)
 
 
-def slot_fragment_source(types, ops, slots) -> str:
+def slot_fragment_source(types, ops, slots, capacity: int | None = None) -> str:
     from .. import primitives as prims
     names = ({prims.get(t).fn for t in types} | {"opUnion"}
              | {OP_FUNCTIONS[Op(o)] for o in ops if o not in SIGNED_OPS})
-    return (codegen.GLSL_VERSION + "precision highp float;\n\n" + codegen.select(names) + "\n"
-            + slot_map_source(tuple(types), tuple(ops), slots) + "\n"
+    return (codegen.GLSL_VERSION + "#define ATLAS_TILES\nprecision highp float;\n\n"
+            + codegen.select(names) + "\n"
+            + slot_map_source(tuple(types), tuple(ops), slots, capacity=capacity) + "\n"
             + codegen.shader_text("raymarch.glsl"))
 
 
@@ -147,14 +152,17 @@ class BatchRenderer:
         self.compiles = 0
         align = self.ctx.info.get("GL_UNIFORM_BUFFER_OFFSET_ALIGNMENT", 256)
         self._align = max(16, int(align))
+        self._capacity = atlas_draw.shape_capacity(self.ctx)
 
     def program(self, key: SlotProgramKey):
         prog = self._programs.get(_key_tuple(key))
         if prog is None:
             from ..render import ShaderError
             try:
-                prog = self.ctx.program(vertex_shader=codegen.VERTEX_SOURCE,
-                                        fragment_shader=slot_fragment_source(*_key_tuple(key)))
+                prog = self.ctx.program(
+                    vertex_shader=atlas_draw.vertex_source(),
+                    fragment_shader=slot_fragment_source(*_key_tuple(key),
+                                                         capacity=self._capacity))
             except Exception as e:  # the driver's log is the useful part
                 raise ShaderError(str(e)) from e
             self._programs[_key_tuple(key)] = prog
@@ -180,17 +188,17 @@ class BatchRenderer:
         key = (pkey, width, height, tuple(st.sky_bottom), tuple(st.sky_top))
         sky = self._skies.get(key)
         if sky is None:
-            prog, vao = self._program_for(pkey)
             fbo = self._framebuffer(width, height, False, tag="sky")[0]
             fbo.use()
             fbo.scissor = None
-            self.write_uniforms(prog, self.renderer.uniform_values(scene, width, height))
-            prog["u_count"].value = 0
-            ubo = self.ctx.buffer(reserve=FLOATS_PER_SLOT * 4 * 64)
+            fbo.viewport = (0, 0, width, height)
+            values = self.renderer.uniform_values(scene, width, height)
+            whole = (0, 0, width, height)
+            per_tile = [(whole, whole, (0.0, 0.0, 0.0, 0.0), 1.0)]
+            empty = np.zeros((0, FLOATS_PER_SLOT), np.float32)
+            ubo = self._draw_tiles([(pkey, values, [0])], empty, np.zeros(1, int),
+                                   np.zeros(1, int), per_tile, (width, height))
             try:
-                ubo.bind_to_uniform_block(0)
-                fbo.viewport = (0, 0, width, height)
-                vao.render(vertices=3)
                 rgba = np.frombuffer(fbo.read(components=4), np.uint8).reshape(height, width, 4)
             finally:
                 ubo.release()
@@ -241,12 +249,21 @@ class BatchRenderer:
     def tile_uniforms(self, scene: Scene, width: int, height: int) -> dict:
         return self.renderer.uniform_values(scene, width, height)
 
+    def tile_parts(self, scene: Scene, width: int, height: int):
+        """(uniforms shared by tiles, step scale, bounding sphere): tiles with equal shared
+        uniforms and one program are one draw."""
+        values = dict(self.tile_uniforms(scene, width, height))
+        scale = values.pop("u_step_scale")
+        bound = values.pop("u_bound")
+        return values, scale, bound
+
     def tile_rect(self, scene: Scene, width: int, height: int):
         return screen_rect(scene, width, height)
 
     def _program_for(self, key: SlotProgramKey):
         prog = self.program(key)
         prog["Shapes"].binding = 0
+        prog["Tiles"].binding = 1
         return prog, self.renderer.vao_for(prog)
 
     def render(self, scenes: list[Scene], width: int, height: int, key: SlotProgramKey,
@@ -289,46 +306,76 @@ class BatchRenderer:
                 or not 0 <= tiles[0] <= tiles[-1] < cols * rows):
             raise ValueError("one atlas pass needs increasing tile indices inside the atlas")
         keys = [self.scene_key(key, sc) for sc in scenes]
-        stride = -(-key.slots * FLOATS_PER_SLOT * 4 // self._align) * self._align
-        blob = np.zeros((len(scenes), stride // 4), np.float32)
+        counts = np.array([len(sc.visible_shapes()) for sc in scenes], int)
+        first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+        shapes = np.zeros((int(counts.sum()), FLOATS_PER_SLOT), np.float32)
         for j, (sc, k) in enumerate(zip(scenes, keys)):
-            blob[j, :k.slots * FLOATS_PER_SLOT] = pack_slots(sc, k).ravel()
+            shapes[first[j]:first[j] + counts[j]] = pack_slots(sc, k)[:counts[j]]
         # Only the screen rectangle that can show a surface is shaded (a scissor per tile); the
         # rest of the tile is sky, copied from the program's own sky. The shaded pixels are the
         # ones a full draw computes, so the picture is the same, for a fraction of the cost.
         rects = [self.tile_rect(sc, width, height) if self.scissor else (0, 0, width, height)
                  for sc in scenes]
-        return AtlasBatch(list(scenes), list(tiles), width, height, cols, rows, keys, stride,
-                          blob, rects, masks)
+        return AtlasBatch(list(scenes), list(tiles), width, height, cols, rows, keys, shapes,
+                          first, counts, rects, masks)
 
     def submit(self, b: "AtlasBatch") -> None:
-        """Issue the pass's draws; llvmpipe starts on them at once (a flush every few tiles)."""
+        """Issue the pass's draws (one per program and shared uniforms, ``atlas_draw``);
+        llvmpipe starts on them at once."""
         b.skies = [self._sky(k, sc, b.width, b.height) for k, sc in zip(b.keys, b.scenes)]
-        fbo = self._framebuffer(b.cols * b.width, b.rows * b.height, b.masks)[0]
+        size = (b.cols * b.width, b.rows * b.height)
+        fbo = self._framebuffer(*size, b.masks)[0]
         fbo.use()
-        b.ubo = self.ctx.buffer(b.blob.tobytes())
+        fbo.scissor = None
+        fbo.viewport = (0, 0, *size)
+        groups: dict = {}
+        per_tile = [None] * len(b.scenes)
+        seen: dict = {}
+        for j, (sc, t, rect, k) in enumerate(zip(b.scenes, b.tiles, b.rects, b.keys)):
+            if rect is None:
+                continue
+            shared, scale, bound = self.tile_parts(sc, b.width, b.height)
+            sk = seen.get(id(shared))
+            if sk is None:       # the dict is kept below, so its id is not reused meanwhile
+                sk = seen[id(shared)] = (tuple(sorted(shared.items())), shared)
+            g = groups.setdefault((k, sk[0]), (k, sk[1], []))
+            g[2].append(j)
+            x, y = atlas_draw.tile_origin(t, b.cols, b.width, b.height)
+            per_tile[j] = ((x + rect[0], y + rect[1], rect[2], rect[3]),
+                           (x, y, b.width, b.height), bound, scale)
         try:
-            drawn = 0
-            for j, (sc, t, rect, k) in enumerate(zip(b.scenes, b.tiles, b.rects, b.keys)):
-                if rect is None:
-                    continue
-                x, y = (t % b.cols) * b.width, (t // b.cols) * b.height
-                prog, vao = self._program_for(k)
-                self.write_uniforms(prog, self.tile_uniforms(sc, b.width, b.height))
-                prog["u_count"].value = len(sc.visible_shapes())
-                b.ubo.bind_to_uniform_block(0, offset=j * b.stride,
-                                            size=k.slots * FLOATS_PER_SLOT * 4)
-                fbo.viewport = (x, y, b.width, b.height)
-                fbo.scissor = (x + rect[0], y + rect[1], rect[2], rect[3])
-                vao.render(vertices=3)
-                drawn += 1
-                if drawn % FLUSH_EVERY == 0:
-                    gl_flush()
-            fbo.scissor = None
+            b.ubo = self._draw_tiles(list(groups.values()), b.shapes, b.first, b.counts,
+                                     per_tile, size)
             gl_flush()
         except BaseException:
             self.discard(b)
             raise
+
+    def _draw_tiles(self, groups, shapes, first, counts, per_tile, atlas_size):
+        """Draw [(program key, shared uniforms, [tile j, ...])] into the bound framebuffer;
+        returns the uniform buffer (the caller frees it once the pass is read back)."""
+        import moderngl
+        items = {i: js for i, (_k, _v, js) in enumerate(groups)}
+        draws = list(atlas_draw.plan_draws(items, counts, self._capacity))
+        data, offsets = atlas_draw.pack_pass(draws, shapes, first, counts, per_tile,
+                                             self._align, self._capacity)
+        ubo = self.ctx.buffer(data.tobytes())
+        try:
+            tiles_size = atlas_draw.MAX_TILES_PER_DRAW * atlas_draw.TILE_FLOATS * 4
+            shapes_size = self._capacity * atlas_draw.SLOT_BYTES
+            for (i, _js), (tiles_at, shapes_at, n) in zip(draws, offsets):
+                k, shared, _ = groups[i]
+                prog, vao = self._program_for(k)
+                self.write_uniforms(prog, shared)
+                self.write_uniforms(prog, {"u_atlas": (float(atlas_size[0]),
+                                                       float(atlas_size[1]))})
+                ubo.bind_to_uniform_block(1, offset=tiles_at, size=tiles_size)
+                ubo.bind_to_uniform_block(0, offset=shapes_at, size=shapes_size)
+                vao.render(mode=moderngl.TRIANGLE_STRIP, vertices=4, instances=n)
+        except BaseException:
+            ubo.release()
+            raise
+        return ubo
 
     def collect(self, b: "AtlasBatch", out=None, ids=None):
         """Wait for the pass, read it back once, cut the tiles out: (out, ids) as `render`."""
@@ -384,8 +431,9 @@ class AtlasBatch:
     cols: int
     rows: int
     keys: list
-    stride: int
-    blob: np.ndarray
+    shapes: np.ndarray          # (total, FLOATS_PER_SLOT): tile j's from first[j], counts[j] rows
+    first: np.ndarray
+    counts: np.ndarray
     rects: list
     masks: bool
     skies: list = field(default_factory=list)

@@ -55,28 +55,26 @@ class WindowRenderer(BatchRenderer):
         self._shared: dict = {}
         self._basis = None
 
-    def tile_uniforms(self, scene: Scene, width: int, height: int) -> dict:
+    def tile_parts(self, scene: Scene, width: int, height: int):
         # hypotheses of one image share camera, light and settings objects: their uniforms are
-        # computed once (camera.basis alone was a fifth of the search's time)
+        # computed once (camera.basis alone was a fifth of the search's time), and the same
+        # dict makes them one draw
         key = (scene.camera, scene.light, scene.settings, width, self.window)
         shared = self._shared.get("values")
         if shared is None or any(a is not b for a, b in zip(key, self._shared["key"])):
             from .packed import PackedScene
             bare = PackedScene(scene.camera, scene.light, scene.settings, [])
-            shared = self.renderer.uniform_values(bare, width, height)   # per-tile ones below
+            shared = self.renderer.uniform_values(bare, width, height)
+            del shared["u_step_scale"], shared["u_bound"]      # per tile, below
             f, r, u = scene.camera.basis()
             w = self.window
             shared["u_cam_fwd"] = tuple(f + w.ox * r + w.oy * u)
             shared["u_tan_half_fov"] = w.h       # square tiles: the window's half side
             self._shared = {"key": key, "values": shared}
-        values = dict(shared)
         from .packed import PackedScene
         if isinstance(scene, PackedScene):
-            values["u_step_scale"], values["u_bound"] = scene.step_scale, scene.bound
-        else:
-            values["u_step_scale"] = codegen.step_scale(scene)
-            values["u_bound"] = codegen.scene_bound(scene)
-        return values
+            return shared, scene.step_scale, scene.bound
+        return shared, codegen.step_scale(scene), codegen.scene_bound(scene)
 
     def _sky(self, pkey, scene, width: int, height: int) -> np.ndarray:
         # hypotheses are compared on their shapes' pixels only: no sky pass, no sky copy

@@ -96,9 +96,6 @@ def pack_batch(cands, base, hsv_rgb: dict, renderer, key, res: int) -> AtlasBatc
     rows[:, :codegen.FLOATS_PER_SHAPE] = records
     rows[:, 36] = [keys[j].types.index(h.index) for j, h in zip(cand, hyps)]
     rows[:, 37] = ops
-    stride = -(-key.slots * FLOATS_PER_SLOT * 4 // renderer._align) * renderer._align
-    blob = np.zeros((len(cands), stride // 4), np.float32)
-    blob[cand[:, None], slot[:, None] * FLOATS_PER_SLOT + np.arange(FLOATS_PER_SLOT)] = rows
     bounds = candidate_bounds(cand, len(cands), ops, sc, radii)
     inexact = np.array([prims.get(h.index).kind != "exact" for h in hyps], bool)
     scales = np.where(np.bincount(cand, inexact, len(cands)) > 0, 0.85, 1.0)
@@ -111,8 +108,8 @@ def pack_batch(cands, base, hsv_rgb: dict, renderer, key, res: int) -> AtlasBatc
     corners = _projected_corners(lo, hi, rot, pos, cam, (f, r, u))
     rects = candidate_rects(corners, cand, len(cands), ops == int(Op.UNION), renderer.window, res)
     cols, rows_ = atlas_grid(res, res)
-    return AtlasBatch(proxies, list(range(len(cands))), res, res, cols, rows_, keys, stride,
-                      blob, rects, True)
+    return AtlasBatch(proxies, list(range(len(cands))), res, res, cols, rows_, keys, rows,
+                      starts.astype(int), counts, rects, True)
 
 
 def _program_key(renderer, key, shapes):
