@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from sdfcore.scene import Camera, Scene, euler_matrix
+from sdfcore.scene import euler_from_matrix as scene_euler_from_matrix
 
 MIRROR = np.diag([1.0, 1.0, -1.0, 1.0])
 NEAR, FAR = 0.05, 1000.0
@@ -133,17 +134,8 @@ def model_matrix(position, rotation_degrees) -> np.ndarray:
 
 
 def euler_from_matrix(r: np.ndarray) -> tuple[float, float, float]:
-    """Inverse of ``euler_matrix`` (R = Ry @ Rx @ Rz): Euler degrees (x, y, z)."""
-    r = np.asarray(r, float)[:3, :3]
-    sx = -r[1, 2]
-    x = math.asin(float(np.clip(sx, -1.0, 1.0)))
-    if abs(sx) < 0.999999:
-        y = math.atan2(r[0, 2], r[2, 2])
-        z = math.atan2(r[1, 0], r[1, 1])
-    else:                                   # gimbal lock: put everything in y
-        y = math.atan2(-r[2, 0], r[0, 0])
-        z = 0.0
-    return tuple(round(math.degrees(a), 6) + 0.0 for a in (x, y, z))
+    """``scene.euler_from_matrix`` as the inspector shows it: 6 decimals, no -0.0."""
+    return tuple(round(a, 6) + 0.0 for a in scene_euler_from_matrix(r))
 
 
 def euler_near(r: np.ndarray, reference) -> tuple[float, float, float]:

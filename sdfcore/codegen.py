@@ -14,7 +14,7 @@ from importlib import resources
 import numpy as np
 
 from . import primitives as prims
-from .scene import BLEND_SCALE, EMPTY, OP_FUNCTIONS, Op, Scene, Shape
+from .scene import BLEND_SCALE, EMPTY, OP_FUNCTIONS, Op, Scene, Shape, blend_reach
 
 GLSL_VERSION = "#version 330 core\n"
 FLOATS_PER_SHAPE = 36         # mat4 inv, vec4 dims[3], vec4 col (rgb, k), vec4 bound (centre, r)
@@ -304,8 +304,8 @@ def scene_bound(scene: Scene, spheres=None) -> tuple[float, float, float, float]
     """A sphere (x, y, z, r) holding every surface the scene can have; r = 0 when unbounded.
 
     Subtracted shapes only remove and are left out; every other shape's bounding sphere is
-    included. Smooth blends can bulge past their shapes by k/4, and the hit test reaches a
-    little further, so the radius is padded by the largest k plus CULL_MARGIN.
+    included. Smooth unions can bulge past their shapes (``scene.blend_reach``), and the hit
+    test reaches a little further, so the radius is padded by that reach plus CULL_MARGIN.
     """
     spheres = [b for s, b in zip(scene.visible_shapes(), spheres or shape_spheres(scene))
                if s.op != Op.SUBTRACT]
@@ -315,7 +315,7 @@ def scene_bound(scene: Scene, spheres=None) -> tuple[float, float, float, float]
     hi = np.max([c + r for c, r in spheres], axis=0)
     centre = (lo + hi) / 2
     radius = max(float(np.linalg.norm(c - centre)) + r for c, r in spheres)
-    pad = max((s.blend for s in scene.visible_shapes()), default=0.0) * BLEND_SCALE + CULL_MARGIN
+    pad = blend_reach(scene.visible_shapes()) + CULL_MARGIN
     return (*(float(v) for v in centre), radius + pad)
 
 

@@ -346,6 +346,28 @@ def euler_matrix(degrees: Vec3) -> np.ndarray:
     return ry @ rx @ rz
 
 
+def euler_from_matrix(r: np.ndarray) -> tuple[float, float, float]:
+    """Inverse of ``euler_matrix`` (R = Ry Rx Rz): degrees (x, y, z), x in [-90, 90]. At gimbal
+    lock (cos x ~ 0) y and z turn about one axis; everything goes into y."""
+    r = np.asarray(r, float)[:3, :3]
+    x = math.asin(max(-1.0, min(1.0, float(-r[1, 2]))))
+    if abs(math.cos(x)) > 1e-6:
+        y = math.atan2(r[0, 2], r[2, 2])
+        z = math.atan2(r[1, 0], r[1, 1])
+    else:
+        y = math.atan2(-r[2, 0], r[0, 0])
+        z = 0.0
+    return math.degrees(x), math.degrees(y), math.degrees(z)
+
+
+def blend_reach(shapes) -> float:
+    """How far outside its hard-CSG surface a scene's surface can lie, in world units: every
+    bound, box and cull rectangle grows by this (plus its own numeric margin). A smooth union
+    (opUnion: mix(acc, d, h) - k h (1 - h)) lowers the field by at most k/4, and successive
+    unions' lowerings add up; smooth intersections and subtractions only raise it."""
+    return sum(s.blend * BLEND_SCALE / 4 for s in shapes if s.op == Op.UNION and s.blend > 0)
+
+
 def hsv_to_rgb(hsv: Vec3) -> Vec3:
     return colorsys.hsv_to_rgb(*hsv)
 

@@ -8,7 +8,8 @@ from sdfcore import primitives as prims
 from sdfcore.dataset import DatasetOptions, preset_options, sample_scene
 from sdfcore.dataset.batch_render import BatchRenderer
 from sdfcore.dataset.generator import program_key
-from sdfcore.dataset.sampling import euler_from_matrix, quaternion_matrix
+from sdfcore.dataset.sampling import quaternion_matrix
+from sdfcore.scene import euler_from_matrix
 from sdfcore.scene import Camera, euler_matrix
 
 

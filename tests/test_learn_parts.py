@@ -6,7 +6,7 @@ import torch
 from sdfcore import primitives as prims
 from sdfcore.learn import encoding
 from sdfcore.learn.losses import rotation_loss, symmetry_table
-from sdfcore.scene import euler_matrix
+from sdfcore.scene import euler_from_matrix, euler_matrix
 
 
 def test_euler_round_trip():
@@ -15,7 +15,7 @@ def test_euler_round_trip():
         e = rng.uniform(-180, 180, 3)
         e[0] = rng.uniform(-89, 89)
         m = euler_matrix(e)
-        assert np.allclose(euler_matrix(encoding.matrix_to_euler(m)), m, atol=1e-9)
+        assert np.allclose(euler_matrix(euler_from_matrix(m)), m, atol=1e-9)
 
 
 def test_sixd_round_trip():

@@ -1,5 +1,7 @@
 """The scene model's geometry and defaults, checked against answers derived here (the mutation
 run's survivors in sdfcore/scene.py: docs/test_strength.md)."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -79,3 +81,30 @@ def test_the_originals_constants():
     assert st.max_steps == 225 and st.sky_bottom == (0.863, 0.983, 1.0) and st.sky_top == (1.0, 1.0, 1.0)
     light = Light()
     assert light.direction == (0.5, -0.707, 0.5) and light.colour == (1.0, 1.0, 1.0)
+
+
+def test_blend_reach_is_the_smooth_unions_whole_bulge_and_no_more():
+    """Every bound grows by scene.blend_reach: the field never lies further below the hard CSG
+    field than it, and two equal spheres blended reach it exactly midway between them."""
+    from sdfcore.scene import BLEND_SCALE, blend_reach
+    two = Scene(shapes=[Shape.of(2, position=(-1.2, 0, 0), slots={"a": 1.0}),
+                        Shape.of(2, position=(1.2, 0, 0), slots={"a": 1.0}, blend=0.3)])
+    d, _ = evaluate(two, [[0.0, 0.0, 0.0]], with_colour=False)
+    assert blend_reach(two.shapes) == pytest.approx(0.3 * BLEND_SCALE / 4)
+    assert 0.2 - d[0] == pytest.approx(blend_reach(two.shapes), abs=1e-12)
+    rng = np.random.default_rng(11)
+    ops = (Op.UNION, Op.UNION, Op.INTERSECT, Op.SUBTRACT)
+    for _ in range(6):
+        shapes = [Shape.of(int(rng.choice([0, 1, 2, 3, 5])), position=tuple(rng.uniform(-1.5, 1.5, 3)),
+                           rotation=tuple(rng.uniform(-90, 90, 3)), op=ops[int(rng.integers(4))] if i else Op.UNION,
+                           blend=float(rng.uniform(0, 1)) if rng.uniform() < 0.7 else 0.0)
+                  for i in range(6)]
+        smooth = Scene(shapes=shapes)
+        hard = Scene(shapes=[replace(s, blend=0.0) for s in shapes])
+        pts = rng.uniform(-4, 4, (20000, 3))
+        ds, _ = evaluate(smooth, pts, with_colour=False)
+        dh, _ = evaluate(hard, pts, with_colour=False)
+        reach = blend_reach(shapes)
+        assert (ds >= dh - reach - 1e-9).all()
+        # smooth intersections and subtractions only raise the field: a reach of the unions alone
+        assert reach == pytest.approx(sum(s.blend * BLEND_SCALE / 4 for s in shapes if s.op == Op.UNION))

@@ -471,8 +471,8 @@ _UNIT_CUBE = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)
 def screen_rect(scene: Scene, width: int, height: int, pad: int = 2, window=None, basis=None):
     """Pixel rectangle (x, y, w, h), GL's bottom-left origin, outside which no ray can hit.
 
-    Every surface lies inside the union shapes' boxes (intersect and subtract only remove; a
-    smooth union bulges by less than its blend width, added to the box). Each shape's local
+    Every surface lies inside the union shapes' boxes (intersect and subtract only remove),
+    grown by ``scene.blend_reach`` (smooth unions bulge). Each shape's local
     bounding box, rotated and moved as the shape is, projects to a convex polygon holding the
     shape's image. None when nothing is on screen; the whole tile when a box reaches behind
     the camera or a shape is unbounded. `window` (ox, oy, hx, hy): the tile shows that part of
@@ -509,17 +509,17 @@ def projected_box_corners(scene: Scene, basis=None):
     """The union shapes' grown local boxes' corners in tangent units (x / z, y / z on the
     camera's right and up axes), (N, 2); None when no shape is visible; 'all' when a box
     reaches behind the camera or a shape is unbounded."""
-    from ..scene import BLEND_SCALE
+    from ..scene import blend_reach
     cam = scene.camera
     f, r, u = basis if basis is not None else cam.basis()
     pts = []
+    grow = blend_reach(scene.visible_shapes()) + 1e-3
     for s in scene.visible_shapes():
         if s.op != Op.UNION:
             continue
         lo, hi = (np.asarray(v, float) for v in s.primitive.bounds(s.dims))
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
             return "all"
-        grow = s.blend * BLEND_SCALE + 1e-3
         local = (lo - grow) + _UNIT_CUBE * (hi - lo + 2 * grow)
         rel = local @ s.rotation_matrix().T + np.asarray(s.position) - np.asarray(cam.position)
         z = rel @ f

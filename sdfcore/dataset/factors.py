@@ -74,7 +74,8 @@ class FactorGrid:
                 "rotation": float(_levels(self.rotations, -45.0, 45.0)[ro])}
 
     def scene(self, k: int) -> Scene:
-        from .sampling import centred_position, euler_from_matrix, fixed_camera
+        from ..scene import euler_from_matrix
+        from .sampling import centred_position, fixed_camera
         v = self.values(k)
         p = prims.get(v["type"])
         dims = p.defaults()

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from .. import primitives as prims
-from ..scene import Camera, Light, Op, RenderSettings, Scene, Shape, euler_matrix
+from ..scene import Camera, Light, Op, RenderSettings, Scene, Shape, euler_from_matrix, euler_matrix
 from .options import DatasetOptions
 
 ORIGINAL_LIGHT = (0.5, -0.707, 0.5)
@@ -51,14 +51,6 @@ def sample_scene(options: DatasetOptions, k: int) -> Scene:
         face_shapes(scene, options)
     finish_scene(scene, options, light_rng(options.seed, k) if options.vary_light else None)
     return scene
-
-
-def euler_from_matrix(r: np.ndarray) -> tuple[float, float, float]:
-    """Euler degrees (x, y, z) with R = Ry @ Rx @ Rz (scene.euler_matrix's convention)."""
-    x = math.asin(max(-1.0, min(1.0, -r[1, 2])))
-    z = math.atan2(r[1, 0], r[1, 1])
-    y = math.atan2(r[0, 2], r[2, 2])
-    return math.degrees(x), math.degrees(y), math.degrees(z)
 
 
 def quaternion_matrix(q: np.ndarray) -> np.ndarray:

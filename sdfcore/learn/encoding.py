@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import primitives as prims
 from ..dataset.sampling import centroid, centroid_offset
-from ..scene import Op, Shape, euler_matrix, rgb_to_hsv
+from ..scene import Op, Shape, euler_from_matrix, euler_matrix, rgb_to_hsv
 
 OPS = (Op.UNION, Op.INTERSECT, Op.SUBTRACT)
 N_DIMS = 12
@@ -85,18 +85,6 @@ def symmetry(index: int):
 
 
 # --- rotations -------------------------------------------------------------------------------
-def matrix_to_euler(m: np.ndarray) -> tuple[float, float, float]:
-    """Inverse of scene.euler_matrix (R = Ry Rx Rz): degrees (x, y, z)."""
-    x = math.asin(float(np.clip(-m[1, 2], -1.0, 1.0)))
-    if abs(math.cos(x)) > 1e-6:
-        y = math.atan2(m[0, 2], m[2, 2])
-        z = math.atan2(m[1, 0], m[1, 1])
-    else:                                   # gimbal lock: put everything into y
-        y = math.atan2(-m[2, 0], m[0, 0])
-        z = 0.0
-    return tuple(math.degrees(v) for v in (x, y, z))
-
-
 def sixd_to_matrix_np(v: np.ndarray) -> np.ndarray:
     a, b = v[:3], v[3:6]
     x = a / max(np.linalg.norm(a), 1e-8)
@@ -192,6 +180,6 @@ def slot_to_shape(types, type_idx: int, op_idx: int, pos, rot6, dims_n, rgb, ble
     if centroid:
         pos = pos + centroid_offset(index, dims, m)
     return Shape(index=index, op=OPS[op_idx], blend=float(np.clip(blend, 0, 1)),
-                 position=tuple(float(v) for v in pos), rotation=matrix_to_euler(m),
+                 position=tuple(float(v) for v in pos), rotation=euler_from_matrix(m),
                  dims=dims, hsv=rgb_to_hsv(rgb),
                  name=f"{prims.get(index).name.lower()}")

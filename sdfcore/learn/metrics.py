@@ -107,7 +107,7 @@ def in_camera_frame(scene: Scene, camera: Camera) -> Scene:
     image; the light turns with it). A prediction is made in the training camera's frame; one
     image cannot say where its camera stood in the world, so against a ground truth seen from
     another camera the prediction is compared in that camera's frame."""
-    from ..dataset.sampling import euler_from_matrix
+    from ..scene import euler_from_matrix
     from ..scene import Light, euler_matrix
     def frame(cam):                  # camera-to-world rotation: columns right, up, forward
         f, r, u = cam.basis()

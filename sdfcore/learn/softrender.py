@@ -70,16 +70,18 @@ def ray_interval(st: SceneTensors, origins, dirs, far: float = 30.0):
     primitive table's AABBs, grown by a smooth blend's bulge); t_in > t_out for a ray that
     misses them all. The march starts at t_in and ends at t_out: most of its work was the
     approach and the escape."""
-    from ..scene import BLEND_SCALE, euler_matrix
+    from ..scene import blend_reach, euler_matrix
     n = origins.shape[0]
     t_in = torch.full((n,), math.inf, dtype=torch.float64)
     t_out = torch.full((n,), -math.inf, dtype=torch.float64)
     o64, d64 = origins.double(), dirs.double()
-    for s, blend in zip(st.to_shapes(), st.blend.detach().tolist()):
+    shapes = st.to_shapes()
+    reach = blend_reach(shapes)
+    for s in shapes:
         lo, hi = (np.asarray(v, float) for v in s.primitive.bounds(s.dims))
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
             return torch.zeros(n, dtype=origins.dtype), torch.full((n,), far, dtype=origins.dtype)
-        grow = 0.01 * float(np.max(hi - lo)) + 0.25 * BLEND_SCALE * max(blend, 0.0) + 1e-3
+        grow = 0.01 * float(np.max(hi - lo)) + reach + 1e-3
         rot = torch.as_tensor(euler_matrix(s.rotation), dtype=torch.float64)
         # local = R^T (p - pos): rows times R
         lo_ = o64 - torch.as_tensor(s.position, dtype=torch.float64)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..scene import BLEND_SCALE, Op, Scene, SceneError
+from ..scene import Op, Scene, SceneError, blend_reach
 
 DEFAULT_RESOLUTION = 128
 SLACK = 1.02           # 2 % more than the half-diagonal, for smooth blends' Lipschitz excess
@@ -33,11 +33,11 @@ def scene_bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
     unbounded = None
+    grow = blend_reach(shapes)
     for row, s in enumerate(shapes):
         slo, shi = (np.asarray(v, float) for v in s.world_bounds())
         op = Op(int(s.op))
         if op == Op.UNION:
-            grow = s.blend * BLEND_SCALE / 4
             lo, hi = np.minimum(lo, slo - grow), np.maximum(hi, shi + grow)
             if not np.all(np.isfinite(slo)) or not np.all(np.isfinite(shi)):
                 unbounded = unbounded or (row, s)

@@ -14,8 +14,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ... import primitives as prims
-from ...dataset.sampling import centred_position, euler_from_matrix, quaternion_matrix
-from ...scene import Camera, Op, Scene, Shape
+from ...dataset.sampling import centred_position, quaternion_matrix
+from ...scene import Camera, Op, Scene, Shape, euler_from_matrix
 from ..ambiguity import is_length
 
 
