@@ -10,6 +10,7 @@ Indices 0-30 are the original SDFNet's and are never renumbered; new primitives 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Callable, Optional, Sequence
 
@@ -35,6 +36,16 @@ class Slot:
     def index(self) -> int:
         return SLOT_KEYS.index(self.key)
 
+    @property
+    def length(self) -> bool:
+        """A length (radius, half-size, height, end point): scaling a shape multiplies it. Not
+        an angle, slope, ratio, count or direction (tests/test_primitives.py checks that
+        scaling a shape's lengths by f scales its distance field by f)."""
+        return _NOT_LENGTH.search(self.label) is None
+
+
+# words of slot labels that are not lengths; whole words only: "triangle size" is a length
+_NOT_LENGTH = re.compile(r"\b(slope|angle|sin|cos|ratio|iterations|scale|normal)\b")
 
 Bounds = Callable[[Sequence[float]], tuple[tuple[float, float, float], tuple[float, float, float]]]
 
@@ -53,6 +64,13 @@ class Primitive:
     # Offset the original generator added to centre a shape that is not centred on its origin.
     gen_center: Optional[Callable[[Sequence[float]], tuple[float, float, float]]] = field(
         default=None, compare=False)
+    # The rotations that leave the formula's solid unchanged, which one image cannot tell
+    # apart: ("full",) | ("axis", local axis, flip: 180 degrees across it too) | ("group",
+    # name; learn/encoding.py builds the matrices). Checked on the distance field by a test.
+    symmetry: tuple = ("group", "identity")
+    # A built-in size (the pyramid's unit base): scaling its length slots changes its shape,
+    # so its image tells its size
+    fixed_size: bool = False
 
     def defaults(self) -> list[float]:
         dims = [0.0] * 12
@@ -127,17 +145,17 @@ PRIMITIVES: tuple[Primitive, ...] = (
     # --- the original SDFNet's shapes, 0-30, with its slot meanings ---------------------------
     Primitive(0, "Cylinder", "sdCylinder",
               (S("a", "radius", 1.5, POS, gen=(1, 3.5)), S("b", "half-height", 1.5, POS, gen=(1, 3.5))),
-              "exact", lambda d: _sym(d[0], d[1], d[0]), dataset=True),
+              "exact", lambda d: _sym(d[0], d[1], d[0]), dataset=True, symmetry=("axis", 1, True)),
     Primitive(1, "Frustum", "sdCappedCone",
               (S("a", "half-height", 1.5, POS, gen=(1, 3)), S("b", "bottom radius", 2.0, gen=(1, 5)),
                S("c", "top radius", 1.0, gen=(1, 5))),
-              "exact", _frustum_bounds, dataset=True, legacy_name="Frustrum"),
+              "exact", _frustum_bounds, dataset=True, legacy_name="Frustrum", symmetry=("axis", 1, False)),
     Primitive(2, "Sphere", "sdSphere", (S("a", "radius", 2.0, POS, gen=(2, 4)),),
-              "exact", lambda d: _sym(d[0], d[0], d[0]), dataset=True, legacy_name="Shpere"),
+              "exact", lambda d: _sym(d[0], d[0], d[0]), dataset=True, legacy_name="Shpere", symmetry=("full",)),
     Primitive(3, "Torus", "sdTorus",
               (S("a", "ring radius", 2.0, POS, gen=(1, 4)), S("b", "tube radius", 0.6, POS, gen=(0.1, 1.5))),
               "exact", lambda d: _sym(d[0] + d[1], d[0] + d[1], d[1]), dataset=True,
-              note="ring in the xy plane (axis z), as the original"),
+              note="ring in the xy plane (axis z), as the original", symmetry=("axis", 2, True)),
     Primitive(4, "CappedTorus", "sdCappedTorus",
               (S("a", "ring radius", 2.0, POS), S("b", "tube radius", 0.4, POS),
                S("c", "cap half-angle (rad)", 2.2, 0.0, math.pi)),
@@ -146,14 +164,14 @@ PRIMITIVES: tuple[Primitive, ...] = (
     Primitive(5, "Link", "sdLink",
               (S("a", "straight half-length", 1.0, 0.0, gen=(1, 2)), S("b", "ring radius", 1.2, POS, gen=(1, 3)),
                S("c", "tube radius", 0.35, POS, gen=(0.1, 1))),
-              "exact", lambda d: _sym(d[1] + d[2], d[0] + d[1] + d[2], d[2]), dataset=True),
+              "exact", lambda d: _sym(d[1] + d[2], d[0] + d[1] + d[2], d[2]), dataset=True, symmetry=("group", "D2")),
     Primitive(6, "Cone", "sdCone",
               (S("a", "slope (radius part)", 0.15, POS, gen=(0.1, 0.2)),
                S("b", "slope (height part)", 0.2, POS, gen=(0.1, 0.2)),
                S("c", "height", 3.0, POS, gen=(2, 4))),
               "exact", _cone_bounds, dataset=True,
               gen_center=lambda d: (0.0, d[2] / 2, 0.0),
-              note="apex at the origin, base radius c*a/b at y = -c"),
+              note="apex at the origin, base radius c*a/b at y = -c", symmetry=("axis", 1, False)),
     Primitive(7, "InfCone", "sdInfCone",
               (S("a", "sin of half-angle", 0.5, 0.0, 1.0), S("b", "cos of half-angle", 0.866, POS, 1.0)),
               "exact", _unbounded, note="apex at the origin, opening down; (a, b) normalised"),
@@ -163,39 +181,39 @@ PRIMITIVES: tuple[Primitive, ...] = (
               "exact", _unbounded, note="dot(p, n) + d = 0; divided by |n|, so n need not be unit"),
     Primitive(9, "HexPrism", "sdHexPrism",
               (S("a", "apothem", 1.5, POS, gen=(2, 5)), S("b", "half-length (z)", 1.0, POS, gen=(0.1, 3))),
-              "exact", lambda d: _sym(1.1548 * d[0], 1.1548 * d[0], d[1]), dataset=True),
+              "exact", lambda d: _sym(1.1548 * d[0], 1.1548 * d[0], d[1]), dataset=True, symmetry=("group", "C6z+flipx")),
     Primitive(10, "TriPrism", "sdTriPrism",
               (S("a", "triangle size", 2.5, POS, gen=(2, 5)), S("b", "half-length (z)", 1.0, POS, gen=(0.1, 3))),
               "bound", lambda d: ((-0.867 * d[0], -0.5 * d[0], -d[1]), (0.867 * d[0], d[0], d[1])),
-              dataset=True),
+              dataset=True, symmetry=("group", "C3z+flipy")),
     Primitive(11, "Capsule", "sdCapsule",
               (_coord("a", "end A x", 0.0, gen=(0, 0)), _coord("b", "end A y", 1.5, gen=(0, 3)),
                _coord("c", "end A z", 0.0, gen=(0, 0)), _coord("d", "end B x", 0.0, gen=(0, 0)),
                _coord("e", "end B y", -1.5, gen=(-3, 0)), _coord("f", "end B z", 0.0, gen=(0, 0)),
                S("g", "radius", 1.0, POS, gen=(1, 3))),
-              "exact", lambda d: _ab(d, d[6]), dataset=True),
+              "exact", lambda d: _ab(d, d[6]), dataset=True, symmetry=("axis", 1, False)),
     Primitive(12, "InfiniteCylinder", "sdInfiniteCylinder",
               (_coord("a", "axis x", 0.0), _coord("b", "axis z", 0.0), S("c", "radius", 1.0, POS)),
               "exact", _unbounded, note="vertical, through (a, y, b)"),
     Primitive(13, "Box", "sdBox", (S("a", "half-size", 1.5, POS, gen=(1, 3)),),
-              "exact", lambda d: _sym(d[0], d[0], d[0]), dataset=True),
+              "exact", lambda d: _sym(d[0], d[0], d[0]), dataset=True, symmetry=("group", "cube")),
     Primitive(14, "RoundBox", "sdRoundBox",
               (S("a", "half-size (flat part)", 1.2, POS, gen=(1, 2.5)), S("b", "rounding", 0.4, 0.0, gen=(0.1, 2))),
               "exact", lambda d: _sym(*(d[0] + d[1],) * 3), dataset=True,
-              note="as the original: the cube a grown by the rounding b (overall half-size a + b)"),
+              note="as the original: the cube a grown by the rounding b (overall half-size a + b)", symmetry=("group", "cube")),
     Primitive(15, "RoundedCylinder", "sdRoundedCylinder",
               (S("a", "radius (half of outer)", 1.0, POS, gen=(1, 2.5)),
                S("b", "edge rounding", 0.3, 0.0, gen=(0.1, 2)),
                S("c", "half-height (flat part)", 1.2, 0.0, gen=(1, 2.5))),
               "exact", lambda d: _sym(max(2 * d[0], d[1]), d[2] + d[1], max(2 * d[0], d[1])), dataset=True,
-              note="IQ's form: outer radius 2a, height 2(c + b)"),
+              note="IQ's form: outer radius 2a, height 2(c + b)", symmetry=("axis", 1, True)),
     Primitive(16, "CappedCone", "sdCappedCone",
               (S("a", "half-height", 1.5, POS), S("b", "bottom radius", 2.0), S("c", "top radius", 0.5)),
-              "exact", _frustum_bounds),
+              "exact", _frustum_bounds, symmetry=("axis", 1, False)),
     Primitive(17, "BoxFrame", "sdBoxFrame",
               (S("a", "half-size x", 2.0, POS, gen=(1, 4)), S("b", "half-size y", 1.5, POS, gen=(1, 4)),
                S("c", "half-size z", 1.5, POS, gen=(1, 4)), S("d", "edge thickness", 0.2, POS, gen=(0.1, 0.75))),
-              "exact", lambda d: _sym(d[0], d[1], d[2]), dataset=True),
+              "exact", lambda d: _sym(d[0], d[1], d[2]), dataset=True, symmetry=("group", "D2")),
     Primitive(18, "SolidAngle", "sdSolidAngle",
               (S("a", "sin of angle", 0.6, 0.0, 1.0), S("b", "cos of angle", 0.8, -1.0, 1.0),
                S("c", "radius", 2.5, POS)),
@@ -215,21 +233,21 @@ PRIMITIVES: tuple[Primitive, ...] = (
                S("c", "height", 2.5, POS, gen=(3, 6))),
               "exact", _round_cone_bounds, dataset=True,
               gen_center=lambda d: (0.0, -d[2] / 2, 0.0),
-              note="sphere a at the origin, sphere b at y = c; needs |a - b| < c"),
+              note="sphere a at the origin, sphere b at y = c; needs |a - b| < c", symmetry=("axis", 1, False)),
     Primitive(23, "Ellipsoid", "sdEllipsoid",
               (S("a", "radius x", 2.5, POS, gen=(2, 5)), S("b", "radius y", 1.5, POS, gen=(2, 5)),
                S("c", "radius z", 1.2, POS, gen=(2, 5))),
-              "bound", lambda d: _sym(d[0], d[1], d[2]), dataset=True),
+              "bound", lambda d: _sym(d[0], d[1], d[2]), dataset=True, symmetry=("group", "D2")),
     Primitive(24, "Rhombus", "sdRhombus",
               (S("a", "half-diagonal x", 2.0, POS), S("b", "half-diagonal y", 1.2, POS),
                S("c", "half-thickness (z)", 0.3, 0.0), S("d", "rounding", 0.2, 0.0)),
               "exact", lambda d: _sym(d[0] + d[3], d[1] + d[3], d[2]), note="in the xy plane"),
     Primitive(25, "Octahedron", "sdOctahedron", (S("a", "centre to vertex", 2.2, POS, gen=(2, 5)),),
-              "exact", lambda d: _sym(d[0], d[0], d[0]), dataset=True),
+              "exact", lambda d: _sym(d[0], d[0], d[0]), dataset=True, symmetry=("group", "cube")),
     Primitive(26, "Pyramid", "sdPyramid", (S("a", "height", 2.0, POS, gen=(3, 12)),),
               "exact", lambda d: ((-0.5, 0.0, -0.5), (0.5, d[0], 0.5)), dataset=True,
               gen_center=lambda d: (0.0, -d[0] / 2, 0.0),
-              note="over IQ's fixed unit square base in y = 0"),
+              note="over IQ's fixed unit square base in y = 0", symmetry=("group", "C4y"), fixed_size=True),
     Primitive(27, "Triangle", "sdTriangle",
               (_coord("a", "A x", -2.0), _coord("b", "A y", -1.0), _coord("c", "A z", 0.0),
                _coord("d", "B x", 2.0), _coord("e", "B y", -1.0), _coord("f", "B z", 0.0),

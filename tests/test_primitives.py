@@ -127,3 +127,78 @@ def test_docs_hold_the_current_table():
     text = (Path(__file__).resolve().parents[1] / "docs" / "primitives.md").read_text()
     table = text.split("<!-- table:start -->\n", 1)[1].split("<!-- table:end -->", 1)[0]
     assert table == prims.markdown_table(), "regenerate with: python -m sdfcore.primitives"
+
+
+def _random_dims(p, rng):
+    """Dimensions inside the generator's ranges (defaults where a slot has none)."""
+    dims = p.defaults()
+    for s in p.slots:
+        if s.gen is not None and not s.whole:
+            dims[s.index] = float(rng.uniform(*sorted(s.gen)))
+    return dims
+
+
+@pytest.mark.parametrize("p", prims.PRIMITIVES, ids=lambda p: p.name)
+def test_length_slots_scale_the_distance_field(p):
+    """Scaling a shape's length slots by f scales its field by f (d_f(f x) = f d(x)): the
+    table's lengths are what the gizmo's scale, the search's size moves and the scale
+    ambiguity multiply. A fixed-size type (a built-in unit size) is the one it fails for."""
+    import torch
+    from sdfcore.evaluate import primitive_distance
+    rng = np.random.default_rng(p.index)
+    pts = torch.tensor(rng.uniform(-4, 4, (3000, 3)))
+    d = torch.tensor(_random_dims(p, rng) if p.dataset else p.defaults(), dtype=torch.float64)
+    f = 1.7
+    ds = d.clone()
+    for s in p.slots:
+        if s.length:
+            ds[s.index] *= f
+    err = (primitive_distance(p.index, pts * f, ds) - f * primitive_distance(p.index, pts, d)).abs().max()
+    if p.fixed_size:
+        assert err > 0.05
+    else:
+        assert err < 1e-9
+
+
+def _rotation(axis: int, a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    i, j = [x for x in range(3) if x != axis]
+    m = np.eye(3)
+    m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
+    return m
+
+
+@pytest.mark.parametrize("p", [p for p in prims.PRIMITIVES if p.symmetry != ("group", "identity")],
+                         ids=lambda p: p.name)
+def test_the_tables_symmetries_leave_the_field_unchanged(p):
+    """Every rotation the table calls a symmetry maps the solid onto itself (at dimensions
+    from the generator's ranges), and a quarter turn about an axis that is not one does not
+    (so a group cannot be larger than the truth without a test failing)."""
+    import torch
+    from sdfcore.evaluate import primitive_distance
+    from sdfcore.learn.encoding import symmetry
+    rng = np.random.default_rng(100 + p.index)
+    d = torch.tensor(_random_dims(p, rng), dtype=torch.float64)
+    pts = rng.uniform(-3, 3, (3000, 3))
+
+    def field(x):
+        return primitive_distance(p.index, torch.tensor(x), d)
+    base = field(pts)
+    kind = symmetry(p.index)
+    if kind[0] == "full":
+        mats = [_rotation(0, 0.7) @ _rotation(1, 1.3)]
+    elif kind[0] == "axis":
+        mats = [_rotation(kind[1], a) for a in (0.4, 2.0, 4.1)]
+        if kind[2]:
+            mats.append(_rotation((kind[1] + 1) % 3, math.pi))
+    else:
+        mats = kind[1]
+    for m in mats:
+        # the solid turned by m: its field at x is the field at m^T x
+        assert (field(pts @ m) - base).abs().max() < 1e-5     # the formulas' float constants (0.866025)
+    if kind[0] != "full":
+        axis = kind[1] if kind[0] == "axis" else None
+        others = [a for a in range(3) if a != axis]
+        groups = [m.round(6).tolist() for m in (mats if kind[0] == "group" else [])]
+        off = [_rotation(a, 1.1) for a in others if _rotation(a, 1.1).round(6).tolist() not in groups]
+        assert any((field(pts @ m) - base).abs().max() > 1e-3 for m in off)

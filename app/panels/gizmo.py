@@ -14,7 +14,6 @@ import time
 import numpy as np
 from imgui_bundle import imgui, imguizmo
 
-from sdfcore import primitives as prims
 from sdfcore.scene import euler_matrix
 
 from .. import camera as cam_math
@@ -30,8 +29,8 @@ def scaled(shape, factor: float):
     """`shape` with its length slots times `factor`, each kept in its slot's range."""
     dims = list(shape.dims)
     for slot in shape.primitive.slots:
-        if slot.whole or slot.hi < prims.BIG or slot.label.startswith("normal"):
-            continue                     # an angle, a ratio, a count or a direction
+        if not slot.length:
+            continue                     # an angle, a slope, a ratio, a count or a direction
         dims[slot.index] = min(max(short(dims[slot.index] * factor), slot.lo), slot.hi)
     return shape.copy(dims=tuple(dims))
 

@@ -25,7 +25,6 @@ CNN's depth. The constraints are soft (Gaussian fall-off of width ``softness`` i
 """
 from __future__ import annotations
 
-import re
 
 import numpy as np
 
@@ -88,21 +87,13 @@ def true_depth_iou(pred, gt) -> float:
     return scaled_pair_iou(pred, gt, 1.0 / depth_ratio(pred, gt))
 
 
-# words of slot labels that are not lengths (they stay when a scene is scaled); whole words
-# only: "triangle size" is a length
-NOT_LENGTH = re.compile(r"\b(slope|angle|sin|cos|ratio|iterations|scale|normal)\b")
-# types with a built-in size, so scaling their slots changes their shape: the pyramid's base is
-# a fixed unit square (its image tells its size), the fractal's folds have fixed offsets
-FIXED_SIZE = frozenset({26, 29})
-
-
 def is_length(slot) -> bool:
-    return NOT_LENGTH.search(slot.label) is None
+    return slot.length
 
 
 def scalable(scene: Scene) -> bool:
     """Whether scaling the scene about the camera keeps its image (no built-in sizes)."""
-    return not any(s.index in FIXED_SIZE for s in scene.visible_shapes())
+    return not any(s.primitive.fixed_size for s in scene.visible_shapes())
 
 
 def length_slots(index: int) -> list:

@@ -55,33 +55,21 @@ def _with(group, extra):
     return [g @ e for g in group for e in extra]
 
 
-# Why by name: symmetry is a property of the formula, which the table does not describe; a
-# primitive missing here gets the full rotation loss, which is correct, only stricter.
-# ("group", matrices) | ("axis", local axis, flip symmetric) | ("full",)
-SYMMETRY = {
-    "Sphere": ("full",),
-    "Cylinder": ("axis", 1, True),
-    "Frustum": ("axis", 1, False),
-    "CappedCone": ("axis", 1, False),
-    "Torus": ("axis", 2, True),
-    "Link": ("group", _D2),
-    "Cone": ("axis", 1, False),
-    "HexPrism": ("group", _with(_axis_rotations(2, 6), [np.eye(3), _FLIP_X])),
-    "TriPrism": ("group", _with(_axis_rotations(2, 3), [np.eye(3), _FLIP_Y])),
-    "Capsule": ("axis", 1, True),
-    "Box": ("group", _cube_group()),
-    "RoundBox": ("group", _cube_group()),
-    "RoundedCylinder": ("axis", 1, True),
-    "BoxFrame": ("group", _D2),
-    "RoundCone": ("axis", 1, False),
-    "Ellipsoid": ("group", _D2),
-    "Octahedron": ("group", _cube_group()),
-    "Pyramid": ("group", _axis_rotations(1, 4)),
+# the groups the primitive table names (primitives.Primitive.symmetry)
+GROUPS = {
+    "identity": [np.eye(3)],
+    "D2": _D2,
+    "cube": _cube_group(),
+    "C6z+flipx": _with(_axis_rotations(2, 6), [np.eye(3), _FLIP_X]),
+    "C3z+flipy": _with(_axis_rotations(2, 3), [np.eye(3), _FLIP_Y]),
+    "C4y": _axis_rotations(1, 4),
 }
 
 
 def symmetry(index: int):
-    return SYMMETRY.get(prims.get(index).name, ("group", [np.eye(3)]))
+    """("group", matrices) | ("axis", local axis, flip symmetric) | ("full",)"""
+    spec = prims.get(index).symmetry
+    return ("group", GROUPS[spec[1]]) if spec[0] == "group" else spec
 
 
 # --- rotations -------------------------------------------------------------------------------
