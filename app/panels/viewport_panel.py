@@ -66,13 +66,29 @@ def _interacting(state, app) -> bool:
             or time.monotonic() < state.view.interacting_until)
 
 
+def _sample_for(tex, w, h) -> None:
+    """Nearest texels when the image is shown at its own size (the same pixels as bilinear
+    there, at about 60% of its cost on llvmpipe), bilinear when a drag's smaller image is
+    upscaled."""
+    if tex is None:
+        return
+    import moderngl
+    want = ((moderngl.NEAREST, moderngl.NEAREST) if tex.size == (int(round(w)), int(round(h)))
+            else (moderngl.LINEAR, moderngl.LINEAR))
+    if tex.filter != want:
+        tex.filter = want
+
+
 def draw(state, app, rect) -> None:
     x, y, w, h = rect
     nav = app.nav
     flags = (imgui.WindowFlags_.no_title_bar | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_resize
              | imgui.WindowFlags_.no_scrollbar | imgui.WindowFlags_.no_scroll_with_mouse
              | imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_bring_to_front_on_focus
-             | imgui.WindowFlags_.no_collapse)
+             | imgui.WindowFlags_.no_collapse
+             # the image covers the window: a background under it was 0.5 Mpx of blended fill,
+             # about 2 ms a frame on llvmpipe, drawn and then hidden
+             | imgui.WindowFlags_.no_background)
     imgui.set_next_window_pos((x, y))
     imgui.set_next_window_size((w, h))
     imgui.push_style_var(imgui.StyleVar_.window_padding, (0, 0))
@@ -83,6 +99,7 @@ def draw(state, app, rect) -> None:
     if vp.update(state.scene, view_cam, state.revision, w, h, _interacting(state, app), state.view.adaptive,
                  selected=state.selected_indices):
         app.viewport_times.append(vp.stats.seconds)
+    _sample_for(vp.shown, w, h)
     tex_id = app.ui.register_texture(vp.shown)
     imgui.image(imgui.ImTextureRef(tex_id), (w, h), (0, 1), (1, 0))
     nav.hovered = imgui.is_item_hovered()
