@@ -180,10 +180,16 @@ def _grid(dl, cam, vp, x, y, w, h) -> None:
         ix = np.clip((mid_px[:, 0] / w * dw).astype(int), 0, dw - 1)
         d = depth[iy, ix]
         keep &= ~(inside & (d[:, 2] > 0.5) & (d[:, 3] < grid_depth))
-    centre = np.repeat(np.concatenate([ticks, ticks]) == 0, 20)
-    for k in np.nonzero(keep)[0]:
-        colour = 0x66FFFFFF if centre[k] else 0x30FFFFFF
-        dl.add_line((x + sa[k, 0], y + sa[k, 1]), (x + sb[k, 0], y + sb[k, 1]), colour, 1.0)
+    # a grid line's kept segments in a row are one straight line on screen: one add_line per
+    # run (840 calls a frame, 1.7 ms of Python and 5,000 indices, had been one per segment)
+    edges = np.diff(np.pad(keep.reshape(42, 20).astype(np.int8), ((0, 0), (1, 1))), axis=1)
+    lines, first = np.nonzero(edges == 1)          # runs in line order, so starts and ends pair
+    last = np.nonzero(edges == -1)[1] - 1
+    p0 = sa[lines * 20 + first] + (x, y)
+    p1 = sb[lines * 20 + last] + (x, y)
+    centre = ticks[lines % 21] == 0
+    for a0, b1, c in zip(p0.tolist(), p1.tolist(), centre.tolist()):
+        dl.add_line(a0, b1, 0x66FFFFFF if c else 0x30FFFFFF, 1.0)
 
 
 def _axes(dl, cam, cx, cy) -> None:
