@@ -301,6 +301,9 @@ class Viewport:
         return np.ascontiguousarray(rgb)
 
     def release(self) -> None:
+        rest = getattr(self.renderer, "bind_resting_framebuffer", None)
+        if rest is not None:
+            rest()                      # never release the bound framebuffer (see there)
         for t in (self.front, self.back):
             if t is not None:
                 t.release()

@@ -166,6 +166,12 @@ class Renderer:
             self._vao_cache[id(prog)] = vao
         return vao
 
+    def bind_resting_framebuffer(self) -> None:
+        """Bind a framebuffer that lives as long as the renderer. Releasing the bound one leaves
+        the context on a deleted name, and moderngl's next framebuffer creation restores that
+        name: GL_INVALID_OPERATION."""
+        self._fbo(1, 1)[0].use()
+
     def _fbo(self, width: int, height: int):
         key = (width, height)
         if key not in self._fbos:
@@ -449,9 +455,7 @@ class Renderer:
             if ubo is not None:
                 ubo.release()
         finally:
-            # bind a framebuffer that lives on before releasing this one: releasing the bound
-            # framebuffer leaves the context pointing at nothing and the next draw errors
-            self._fbo(1, 1)[0].use()
+            self.bind_resting_framebuffer()
             for obj in (fbo, out, ids, tex):
                 obj.release()
         return res[:, 0].copy(), res[:, 1:4].copy()

@@ -90,3 +90,21 @@ def test_user_texture_is_drawn_by_its_id(imgui_frame, gl_ctx):
     finally:
         renderer.remove_texture(tex)
         tex.release()
+
+
+def test_a_released_viewport_leaves_a_live_framebuffer_bound(gl_ctx):
+    """Releasing the viewport's targets while one is bound left the context on a deleted name,
+    and the next framebuffer created restored it: GL_INVALID_OPERATION in whatever drew next."""
+    from app.viewport import Viewport
+    from sdfcore.render import Renderer
+    from sdfcore.scene import Scene, Shape
+    gl_ctx.error                                            # start from a clean error flag
+    vp = Viewport(gl_ctx, Renderer(gl_ctx))
+    scene = Scene(shapes=[Shape.of(2)])
+    vp.update(scene, scene.camera, 1, 64, 48)
+    vp.release()
+    tex = gl_ctx.texture((8, 8), 4)
+    fbo = gl_ctx.framebuffer([tex])
+    assert gl_ctx.error == "GL_NO_ERROR"
+    fbo.release()
+    tex.release()
