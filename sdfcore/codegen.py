@@ -20,15 +20,6 @@ GLSL_VERSION = "#version 330 core\n"
 FLOATS_PER_SHAPE = 36         # mat4 inv, vec4 dims[3], vec4 col (rgb, k), vec4 bound (centre, r)
 CULL_MARGIN = 0.25            # world units: within it of a shape, culling changes nothing
 
-VERTEX_SOURCE = GLSL_VERSION + """
-out vec2 v_uv;
-void main() {
-    // one triangle covering the screen, no vertex buffer needed
-    vec2 pos = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
-    v_uv = pos;
-    gl_Position = vec4(pos * 2.0 - 1.0, 0.0, 1.0);
-}
-"""
 
 _FUNC_START = re.compile(r"^(?:float|vec[234]|mat[234]|int|bool)\s+(\w+)\s*\(", re.M)
 _SWIZZLE = "xyzw"
@@ -37,10 +28,16 @@ _SWIZZLE = "xyzw"
 _INCLUDE = re.compile(r'^#include "([\w.]+\.glsl)"\s*$', re.M)
 
 
-def shader_text(name: str) -> str:
-    """A file of shaders/, with its `#include "other.glsl"` lines (ours; GLSL has none) expanded."""
+def shader_text(name: str, _including: tuple = ()) -> str:
+    """A file of shaders/, with its `#include "other.glsl"` lines (ours; GLSL has none) expanded;
+    an include cycle is a ValueError naming it, not a recursion without end."""
+    if name in _including:
+        raise ValueError("shaders: include cycle " + " -> ".join(_including + (name,)))
     text = resources.files("shaders").joinpath(name).read_text()
-    return _INCLUDE.sub(lambda m: shader_text(m.group(1)).rstrip("\n"), text)
+    return _INCLUDE.sub(lambda m: shader_text(m.group(1), _including + (name,)).rstrip("\n"), text)
+
+
+VERTEX_SOURCE = GLSL_VERSION + shader_text("fullscreen.vert")
 
 
 @lru_cache(maxsize=None)
@@ -240,17 +237,7 @@ def fragment_source(scene: Scene, cull: bool = True) -> str:
 def probe_source(scene: Scene) -> str:
     """A fragment shader that evaluates the scene at points stored in a float texture."""
     return (GLSL_VERSION + "precision highp float;\n\n" + select(used_functions(scene)) + "\n"
-            + scene_map(scene, cull=False) + """
-uniform sampler2D u_points;
-layout(location = 0) out vec4 f_out;
-layout(location = 1) out vec4 f_id;
-void main() {
-    vec3 p = texelFetch(u_points, ivec2(gl_FragCoord.xy), 0).xyz;
-    float id;
-    f_out = mapDC(p, id);
-    f_id = vec4(id);
-}
-""")
+            + scene_map(scene, cull=False) + "\n" + shader_text("probe.glsl"))
 
 
 def pack_shapes(scene: Scene, spheres=None, capacity: int | None = None, transforms=None) -> np.ndarray:
@@ -338,50 +325,16 @@ def interpreter_source(max_shapes: int) -> str:
         args = ", ".join(["q"] + [f"dm[{sl.index}]" for sl in p.slots])
         cases.append(f"        case {p.index}: d = {p.fn}({args}); break;")
     ops = "\n".join(f"        case {int(op)}: r = {fn}(acc, d, k); break;" for op, fn in OP_FUNCTIONS.items())
-    fold = f"""
-struct ShapeData {{ mat4 inv; vec4 dims[3]; vec4 col; vec4 meta; }};
-layout(std140) uniform Shapes {{ ShapeData u_shapes[{max_shapes}]; }};
-uniform int u_count;
-
-float shapeDistance(int i, vec3 p) {{
-    vec3 q = (u_shapes[i].inv * vec4(p, 1.0)).xyz;
-    float dm[12];
-    for (int j = 0; j < 12; j++) dm[j] = u_shapes[i].dims[j / 4][j % 4];
-    float d = {EMPTY};
-    switch (int(u_shapes[i].meta.x)) {{
-{chr(10).join(cases)}
-    }}
-    return d;
-}}
-
-vec2 fold(float acc, float d, int op, float k) {{
-    vec2 r = vec2(acc, 0.0);
-    switch (op) {{
-{ops}
-    }}
-    return r;
-}}
-
-float mapD(vec3 p) {{
-    float acc = {EMPTY};
-    for (int i = 0; i < u_count; i++)
-        acc = fold(acc, shapeDistance(i, p), int(u_shapes[i].meta.y), u_shapes[i].col.w).x;
-    return acc;
-}}
-
-vec4 mapDC(vec3 p, out float id) {{
-    float acc = {EMPTY}; vec3 col = vec3(1.0); id = -1.0;
-    for (int i = 0; i < u_count; i++) {{
-        vec2 r = fold(acc, shapeDistance(i, p), int(u_shapes[i].meta.y), u_shapes[i].col.w);
-        acc = r.x; col = mix(col, u_shapes[i].col.rgb, r.y);
-        if (r.y > 0.5) id = float(i);
-    }}
-    return vec4(acc, col);
-}}
-"""
+    switches = (f"#define MAX_SHAPES {max_shapes}\n#define EMPTY {EMPTY:.1f}\n\n"
+                "float primitiveDistance(int index, vec3 q, float dm[12]) {\n"
+                "    float d = EMPTY;\n    switch (index) {\n" + "\n".join(cases)
+                + "\n    }\n    return d;\n}\n\n"
+                "vec2 fold(float acc, float d, int op, float k) {\n"
+                "    vec2 r = vec2(acc, 0.0);\n    switch (op) {\n" + ops
+                + "\n    }\n    return r;\n}\n")
     names = {p.fn for p in prims.PRIMITIVES} | set(OP_FUNCTIONS.values())
-    return (GLSL_VERSION + "precision highp float;\n\n" + select(names) + fold + "\n"
-            + shader_text("raymarch.glsl"))
+    return (GLSL_VERSION + "precision highp float;\n\n" + select(names) + "\n" + switches
+            + shader_text("interpreter.glsl") + "\n" + shader_text("raymarch.glsl"))
 
 
 def pack_interpreter(scene: Scene, max_shapes: int) -> np.ndarray:

@@ -18,24 +18,9 @@ from .codegen import (GLSL_VERSION, _slot, scene_bound, select, shader_text, sha
                       step_scale)
 from .scene import Op, Scene
 
-IMPOSTOR_VERTEX = GLSL_VERSION + """
-uniform vec4 u_rect;   // normalised device coordinates (x0, y0, x1, y1)
-uniform float u_depth; // window depth (0 near, 1 far): impostor_rects's "ao_depth"
-void main() {
-    // a triangle strip over the rectangle: corner bits of the vertex index
-    vec2 c = vec2(gl_VertexID & 1, gl_VertexID >> 1);
-    gl_Position = vec4(mix(u_rect.xy, u_rect.zw, c), 2.0 * u_depth - 1.0, 1.0);
-}
-"""
-POLYGON_VERTEX = GLSL_VERSION + """
-uniform vec2 u_polygon[8];   // a convex polygon (NDC), drawn as a triangle fan
-uniform float u_depth;       // window depth (0 near, 1 far): impostor_rects's "shadow_depth"
-void main() { gl_Position = vec4(u_polygon[gl_VertexID], 2.0 * u_depth - 1.0, 1.0); }
-"""
-TILES_VERTEX = GLSL_VERSION + """
-in vec2 in_pos;        // corners of screen tiles, normalised device coordinates
-void main() { gl_Position = vec4(in_pos, 0.0, 1.0); }
-"""
+IMPOSTOR_VERTEX = GLSL_VERSION + shader_text("impostor.vert")
+POLYGON_VERTEX = GLSL_VERSION + shader_text("shadow_polygon.vert")
+TILES_VERTEX = GLSL_VERSION + shader_text("screen_tiles.vert")
 DEFERRED_PASSES = ("primary", "shadow", "ao")
 TILE = 32                       # pixels: the resolve pass shades the tiles shapes touch
 DEFERRED_MAX_SHAPES = 448       # 448 x 144 bytes fits the 64 KiB uniform block every driver has

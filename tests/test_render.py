@@ -169,3 +169,62 @@ def test_scene_bound_encloses_every_shape_and_ignores_subtraction():
         assert math.dist((x, y, z), c) + 1.0 <= r
     assert r < 9.0                                  # the subtracted sphere does not count
     assert codegen.scene_bound(Scene([Shape.of(8)]))[3] == 0.0   # a plane: unbounded
+
+
+def test_the_interpreter_draws_what_the_specialised_shader_draws(gl_ctx):
+    """bench/render.py's baseline (shaders/interpreter.glsl: one program for every scene, a
+    run-time switch on type and operation) renders a CSG scene with a blend as the generated
+    shader does, so the bench compares equal pictures."""
+    scene = Scene(camera=Camera(), shapes=[
+        Shape.of(11, position=(0.0, 0.0, 0.0), rgb=(0.9, 0.2, 0.2)),
+        Shape.of(2, position=(0.8, 0.5, 0.0), slots={"a": 1.2}, op=Op.SUBTRACT, rgb=(0.2, 0.3, 0.9)),
+        Shape.of(3, position=(0.0, -1.0, 0.0), op=Op.UNION, blend=0.3, rgb=(0.2, 0.8, 0.3))])
+    w, h = 96, 72
+    r = Renderer(gl_ctx, deferred=False)
+    fbo = gl_ctx.framebuffer([gl_ctx.texture((w, h), 4), gl_ctx.texture((w, h), 4, dtype="f4")])
+    r.draw(scene, fbo, w, h)
+    ref = np.frombuffer(fbo.color_attachments[0].read(), np.uint8).reshape(h, w, 4)[..., :3].astype(int)
+    hit = np.frombuffer(fbo.color_attachments[1].read(), np.float32).reshape(h, w, 4)[..., 2] > 0.5
+    prog = gl_ctx.program(vertex_shader=codegen.VERTEX_SOURCE, fragment_shader=codegen.interpreter_source(8))
+    r.set_uniforms(prog, scene, w, h)
+    prog["u_count"].value = len(scene.shapes)
+    ubo = gl_ctx.buffer(codegen.pack_interpreter(scene, 8).tobytes())
+    prog["Shapes"].binding = 0
+    ubo.bind_to_uniform_block(0)
+    fbo.use()
+    fbo.viewport = (0, 0, w, h)
+    gl_ctx.vertex_array(prog, []).render(vertices=3)
+    img = np.frombuffer(fbo.color_attachments[0].read(), np.uint8).reshape(h, w, 4)[..., :3].astype(int)
+    hit2 = np.frombuffer(fbo.color_attachments[1].read(), np.float32).reshape(h, w, 4)[..., 2] > 0.5
+    assert 0.04 < hit.mean() < 0.8                               # the scene is in view
+    assert (hit != hit2).sum() <= 3
+    diff = np.abs(img - ref).max(-1)
+    assert (diff > 8).mean() < 0.01 and np.median(diff[hit]) <= 2
+    r.bind_resting_framebuffer()
+    for obj in (ubo, prog, fbo):
+        obj.release()
+
+
+def test_shader_includes_expand_and_a_cycle_is_named(tmp_path, monkeypatch):
+    (tmp_path / "a.glsl").write_text('// a\n#include "b.glsl"\n')
+    (tmp_path / "b.glsl").write_text('// b\n#include "c.glsl"\n')
+    (tmp_path / "c.glsl").write_text('float c() { return 1.0; }\n')
+    monkeypatch.setattr(codegen.resources, "files", lambda package: tmp_path)
+    assert codegen.shader_text("a.glsl") == "// a\n// b\nfloat c() { return 1.0; }"
+    (tmp_path / "c.glsl").write_text('#include "a.glsl"\n')
+    with pytest.raises(ValueError, match=r"include cycle a\.glsl -> b\.glsl -> c\.glsl -> a\.glsl"):
+        codegen.shader_text("a.glsl")
+
+
+def test_every_shader_file_is_packaged():
+    """pyproject's package data names every file of shaders/ (a .vert once went unlisted)."""
+    import fnmatch
+    import re
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    block = re.search(r"\[tool\.setuptools\.package-data\]\s*\nshaders = \[([^\]]*)\]",
+                      (root / "pyproject.toml").read_text())
+    patterns = re.findall(r'"([^"]+)"', block.group(1))
+    files = [p.name for p in (root / "shaders").iterdir() if p.is_file() and p.suffix != ".py"]
+    assert len(files) >= 15
+    assert [f for f in files if not any(fnmatch.fnmatch(f, pat) for pat in patterns)] == []
