@@ -36,7 +36,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.editor_scenes import machine, scene_files  # noqa: E402
+from bench.editor_scenes import NoDisplay, machine, scene_files, xvfb  # noqa: E402
 
 
 # --- inside the editor process -------------------------------------------------------------------
@@ -367,7 +367,13 @@ def main(argv=None) -> int:
     ap.add_argument("--no-renderer-rows", action="store_true")
     ap.add_argument("--json", help="write the raw per-frame records and summaries here")
     args = ap.parse_args(argv)
-    from bench.editor_scenes import xvfb
+    try:
+        return _run(args)
+    except NoDisplay as e:
+        raise SystemExit(f"bench/editor.py {e}") from None
+
+
+def _run(args) -> int:
     with tempfile.TemporaryDirectory(prefix="sdfnet_scenes_") as tmp, xvfb() as display:
         plan = scene_files(Path(tmp), args.scenes, args.seeds)
         load_before = os.getloadavg()

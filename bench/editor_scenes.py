@@ -96,15 +96,20 @@ def scene_files(folder: Path, only=None, seeds=(1, 2)) -> list[tuple[str, Path, 
     return plan
 
 
+class NoDisplay(RuntimeError):
+    """No X display and no Xvfb to start one."""
+
+
 @contextlib.contextmanager
 def xvfb(size: str = "1280x800x24"):
-    """The session's X display, or an Xvfb of its own (killed at the end), as tests/ do."""
+    """The session's X display, or an Xvfb of its own (killed at the end): the editor bench's
+    and the GUI tests' (tests/test_gui_editor.py's `display` fixture) one way to get one."""
     if os.environ.get("DISPLAY"):
         yield os.environ["DISPLAY"]
         return
     exe = shutil.which("Xvfb")
     if not exe:
-        raise SystemExit("bench/editor.py needs an X display or Xvfb (Debian package xvfb)")
+        raise NoDisplay("needs an X display or Xvfb (Debian package xvfb)")
     number = next(n for n in range(99, 160) if not Path(f"/tmp/.X{n}-lock").exists())
     proc = subprocess.Popen([exe, f":{number}", "-screen", "0", size, "-nolisten", "tcp"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -9,7 +9,6 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -22,24 +21,10 @@ THIS = Path(__file__).resolve()
 @pytest.fixture(scope="session")
 def display():
     """An X display: the session's own, or an Xvfb started here and killed at the end."""
-    if os.environ.get("DISPLAY"):
-        yield os.environ["DISPLAY"]
-        return
-    xvfb = shutil.which("Xvfb")
-    assert xvfb, "GUI tests need Xvfb (Debian package xvfb)"
-    for number in range(99, 140):
-        if not Path(f"/tmp/.X{number}-lock").exists():
-            break
-    proc = subprocess.Popen([xvfb, f":{number}", "-screen", "0", "1280x800x24", "-nolisten", "tcp"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 10
-    while not Path(f"/tmp/.X11-unix/X{number}").exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    try:
-        yield f":{number}"
-    finally:
-        proc.terminate()
-        proc.wait(10)
+    sys.path.insert(0, str(ROOT))
+    from bench.editor_scenes import xvfb
+    with xvfb() as d:
+        yield d
 
 
 def run_scenario(name, display, tmp_path, scene=None, timeout=150, state_from=None, module=THIS):
