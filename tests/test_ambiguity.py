@@ -77,10 +77,10 @@ def test_shapes_of_built_in_size_and_empty_scenes_stay():
     pyramid = dataset_look(Scene(shapes=[Shape.of(26, slots={"a": 5.0}, position=(0, 0, 0))]))
     assert D.prior_scale(pyramid) == 1.0
     from sdfcore import primitives as prims
-    cone = {s.label: D.is_length(s) for s in prims.get(6).slots}
+    cone = {s.label: s.length for s in prims.get(6).slots}
     assert cone == {"slope (radius part)": False, "slope (height part)": False, "height": True}
     # whole words: a triangle's size is a length, a half-angle is not
-    assert D.is_length(prims.get(10).slots[0]) and not D.is_length(prims.get(4).slots[2])
+    assert prims.get(10).slots[0].length and not prims.get(4).slots[2].length
 
 
 def test_a_triangular_prism_scales_with_its_scene(renderer):

@@ -64,8 +64,7 @@ def pack_pass(draws, shapes: np.ndarray, first: np.ndarray, counts: np.ndarray, 
     def aligned(n):
         return -(-n // align) * align
     parts, offsets, at = [], [], 0
-    slot_floats = shapes.shape[1] if shapes.ndim == 2 else SLOT_BYTES // 4
-    for _group, js in draws:
+    for _group, js in draws:            # plan_draws yields no empty draw
         rec = np.zeros((len(js), TILE_FLOATS), np.float32)
         rows = []
         base = 0
@@ -81,8 +80,8 @@ def pack_pass(draws, shapes: np.ndarray, first: np.ndarray, counts: np.ndarray, 
         parts.append((tiles_at, rec.ravel()))
         at = aligned(tiles_at + rec.nbytes)
         shapes_at = at
-        block = (np.concatenate(rows) if rows else np.zeros((0, slot_floats), np.float32))
-        parts.append((shapes_at, block.astype(np.float32, copy=False).ravel()))
+        block = np.concatenate(rows)
+        parts.append((shapes_at, block.ravel()))
         at = aligned(shapes_at + max(block.nbytes, 16))
         offsets.append((tiles_at, shapes_at, len(js)))
     total = at

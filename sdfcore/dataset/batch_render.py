@@ -246,13 +246,10 @@ class BatchRenderer:
             last[name] = value
 
     # --- what a tile shows; a subclass may show a window of the camera's frame instead --------
-    def tile_uniforms(self, scene: Scene, width: int, height: int) -> dict:
-        return self.renderer.uniform_values(scene, width, height)
-
     def tile_parts(self, scene: Scene, width: int, height: int):
         """(uniforms shared by tiles, step scale, bounding sphere): tiles with equal shared
         uniforms and one program are one draw."""
-        values = dict(self.tile_uniforms(scene, width, height))
+        values = self.renderer.uniform_values(scene, width, height)
         scale = values.pop("u_step_scale")
         bound = values.pop("u_bound")
         return values, scale, bound
@@ -513,8 +510,9 @@ def projected_box_corners(scene: Scene, basis=None):
     cam = scene.camera
     f, r, u = basis if basis is not None else cam.basis()
     pts = []
-    grow = blend_reach(scene.visible_shapes()) + 1e-3
-    for s in scene.visible_shapes():
+    shapes = scene.visible_shapes()
+    grow = blend_reach(shapes) + 1e-3
+    for s in shapes:
         if s.op != Op.UNION:
             continue
         lo, hi = (np.asarray(v, float) for v in s.primitive.bounds(s.dims))

@@ -87,10 +87,6 @@ def true_depth_iou(pred, gt) -> float:
     return scaled_pair_iou(pred, gt, 1.0 / depth_ratio(pred, gt))
 
 
-def is_length(slot) -> bool:
-    return slot.length
-
-
 def scalable(scene: Scene) -> bool:
     """Whether scaling the scene about the camera keeps its image (no built-in sizes)."""
     return not any(s.primitive.fixed_size for s in scene.visible_shapes())
@@ -100,7 +96,7 @@ def length_slots(index: int) -> list:
     """The slots of a type whose generator range scales with the scene (lengths with a range,
     not slopes or fixed values)."""
     return [sl for sl in prims.get(index).slots
-            if sl.gen is not None and is_length(sl) and min(sl.gen) != max(sl.gen)]
+            if sl.gen is not None and sl.length and min(sl.gen) != max(sl.gen)]
 
 
 def log_posterior(scene: Scene, log_s: np.ndarray, softness: float = SOFTNESS) -> np.ndarray:
@@ -166,7 +162,7 @@ def scale_about_camera(scene: Scene, s: float) -> Scene:
     for sh in scene.shapes:
         dims = list(sh.dims)
         for sl in prims.get(sh.index).slots:
-            if is_length(sl):
+            if sl.length:
                 dims[sl.index] = float(dims[sl.index]) * s
         pos = cam + s * (np.asarray(sh.position, float) - cam)
         shapes.append(sh.copy(position=tuple(float(v) for v in pos), dims=tuple(dims)))

@@ -134,12 +134,11 @@ def centroid_depth(st: SceneTensors, camera_pos) -> float:
 
 def _length_mask(st: SceneTensors) -> torch.Tensor:
     """1 for the dims that are lengths (scale with the scene), 0 for slopes, angles and the
-    like (``ambiguity.is_length``) and unused slots."""
-    from .ambiguity import is_length
+    like (``primitives.Slot.length``) and unused slots."""
     m = torch.zeros_like(st.dims)
     for i, index in enumerate(st.index):
         for sl in prims.get(index).slots:
-            if is_length(sl):
+            if sl.length:
                 m[i, sl.index] = 1.0
     return m
 

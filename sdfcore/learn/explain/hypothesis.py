@@ -16,7 +16,6 @@ import numpy as np
 from ... import primitives as prims
 from ...dataset.sampling import centred_position, quaternion_matrix
 from ...scene import Camera, Op, Scene, Shape, euler_from_matrix
-from ..ambiguity import is_length
 
 
 def free_slots(index: int) -> list:
@@ -126,7 +125,7 @@ def sized_dims(index: int, radius: float) -> np.ndarray:
     k = radius / max(r0, 1e-6)
     out = []
     for s in slots:
-        v = dims[s.index] * (k if is_length(s) else 1.0)
+        v = dims[s.index] * (k if s.length else 1.0)
         out.append(float(np.clip(v, s.lo, s.hi)))
     return np.asarray(out, float)
 

@@ -59,10 +59,10 @@ class WindowRenderer(BatchRenderer):
         # hypotheses of one image share camera, light and settings objects: their uniforms are
         # computed once (camera.basis alone was a fifth of the search's time), and the same
         # dict makes them one draw
+        from .packed import PackedScene
         key = (scene.camera, scene.light, scene.settings, width, self.window)
         shared = self._shared.get("values")
         if shared is None or any(a is not b for a, b in zip(key, self._shared["key"])):
-            from .packed import PackedScene
             bare = PackedScene(scene.camera, scene.light, scene.settings, [])
             shared = self.renderer.uniform_values(bare, width, height)
             del shared["u_step_scale"], shared["u_bound"]      # per tile, below
@@ -71,7 +71,6 @@ class WindowRenderer(BatchRenderer):
             shared["u_cam_fwd"] = tuple(f + w.ox * r + w.oy * u)
             shared["u_tan_half_fov"] = w.h       # square tiles: the window's half side
             self._shared = {"key": key, "values": shared}
-        from .packed import PackedScene
         if isinstance(scene, PackedScene):
             return shared, scene.step_scale, scene.bound
         return shared, codegen.step_scale(scene), codegen.scene_bound(scene)

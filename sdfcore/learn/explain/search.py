@@ -20,7 +20,6 @@ import numpy as np
 
 from ...dataset.batch_render import SlotProgramKey
 from ...scene import Op
-from ..ambiguity import is_length
 from .hypothesis import ShapeHyp, free_slots, random_quaternion, quat_multiply, sized_dims, \
     small_rotation
 from .hyprender import render_packed, window_renderer
@@ -151,14 +150,14 @@ def mutate_shape(h: ShapeHyp, step: float, rng, extent: float, z_range) -> Shape
         out.q /= np.linalg.norm(out.q)
     if group in (0, 3):
         for k, s in enumerate(free_slots(h.index)):
-            if is_length(s) and out.dims[k] > 0:
+            if s.length and out.dims[k] > 0:
                 out.dims[k] *= math.exp(rng.normal(0, 0.12 * step))
             else:
                 out.dims[k] += rng.normal(0, 0.08 * step * (s.gen[1] - s.gen[0]))
             out.dims[k] = float(np.clip(out.dims[k], s.lo, s.hi))
         if group == 3 and rng.random() < 0.5:       # a uniform scale: keeps the proportions
             f = math.exp(rng.normal(0, 0.1 * step))
-            out.dims = np.array([v * f if is_length(s) else v
+            out.dims = np.array([v * f if s.length else v
                                  for v, s in zip(out.dims, free_slots(h.index))])
     return out
 
